@@ -1,0 +1,237 @@
+"""ScaraTracking-v0: the RRFbR SCARA-like arm tracking the paper's six-phase set-point motion."""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium.utils import EzPickle
+
+from fo_envs.controllers.cartesian import (
+    ERROR_DERIVATIVES,
+    SCARA_CONTROLLERS,
+    CartesianImpedanceController,
+    scara_gains,
+)
+from fo_envs.core.controlled_env import ControlledEnv
+from fo_envs.core.metrics import EpisodeMetrics
+from fo_envs.core.trajectories import GoReturnSetpoint
+from fo_envs.core.validation import check_choice
+from fo_envs.envs.scara.model import THETA_REF, ScaraArm
+
+# Observation scales: each entry is divided by its scale so that it is of order one.
+_E_SCALE = 5e-3  # m (peak tracking errors are a few mm)
+_E_TH_SCALE = 1e-2  # rad
+_DE_SCALE = 0.1  # m/s
+_HE_SCALE = 2e-2  # m s^-1/2
+_THDOT_SCALE = 2.0  # rad/s
+_V_REF = 0.625  # m/s, the set point's peak velocity with the default motion
+_A_REF = 10.4167  # m/s^2, its acceleration
+
+
+def scara_displacements(d: float) -> list[np.ndarray]:
+    """The six phases' displacements [dx, dy, dz, dtheta].
+
+    The paper lists five: (d,0,0), (0,0,d), (-d,0,0), (0,-d,0), (0,0,-d); we take the
+    missing one as (0,d,0) in second place (+x, +y, +z, -x, -y, -z).
+    """
+    dirs = [(1, 0, 0), (0, 1, 0), (0, 0, 1), (-1, 0, 0), (0, -1, 0), (0, 0, -1)]
+    return [d * np.array([*v, 0.0]) for v in dirs]
+
+
+class ScaraTrackingEnv(ControlledEnv, EzPickle):
+    """RRFbR SCARA-like arm under KD / KDHD / KHD Cartesian control (Bruzzone & Nodehi 2022).
+
+    The default episode is the paper's case: the six-phase set-point motion of
+    Section 4 (d = 0.15 m, t_mov = 0.3 s, t_stop = 1 s, alpha = 0.2; 15.6 s),
+    Ts = 5 ms, n = 10, the gains of Section 5. The action is a residual joint
+    torque added to the classical command (``action_mode="residual"``), or the
+    whole torque (``"direct"``).
+
+    ## Action space (Box(-1, 1, (4,)))
+
+    | i | actuator | residual mode: torque added | direct mode: torque |
+    |---|---|---|---|
+    | 0-3 | joint i+1 | ``residual_scale[i] * a_i`` (N m) | ``command_scale[i] * a_i`` (N m) |
+
+    ## Observation space (Box(-inf, inf, (31,)), float32)
+
+    | i | name | meaning | unit / scale |
+    |---|---|---|---|
+    | 0-3 | e_x, e_y, e_z, e_theta | x_d - x(theta) | / 5 mm, 5 mm, 5 mm, 0.01 rad |
+    | 4-7 | de_* | first derivative of the error | / 0.1 m/s (0.1 rad/s) |
+    | 8-11 | hde_* | half derivative of the error (GL, n = 10) | / 0.02 m s^-1/2 |
+    | 12-15 | theta_1..4 | joint angles minus theta_ref | rad |
+    | 16-19 | dtheta_1..4 | joint velocities | / 2 rad/s |
+    | 20-23 | tau_c_1..4 | the classical controller's torque | / command_scale |
+    | 24-26 | v_ref_x,y,z | set-point velocity | / 0.625 m/s |
+    | 27-29 | a_ref_x,y,z | set-point acceleration | / 10.4167 m/s^2 |
+    | 30 | phase | t / episode duration | 1 |
+
+    ## Reward
+
+    ``tracking = -|e_xyz / 1 mm|^2 * Ts`` (so the episode's sum is -ISE / 1 mm^2) and
+    ``effort = -effort_weight * sum_i (tau_i / effort_scale_i)^2 * Ts`` (the
+    episode's sum is the ICE in normalized units); ``safety = -100`` on the step the
+    error exceeds ``max_tracking_error`` (the episode then terminates).
+    ``info["reward_terms"]`` holds the terms; they sum to the reward.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    def __init__(
+        self,
+        controller: str = "kdhd",
+        action_mode: str = "residual",
+        d_xyz: float | None = None,
+        hd_xyz: float | None = None,
+        hd_theta: float | None = None,
+        error_derivative: str = "velocity",
+        control_dt: float = 0.005,
+        physics_dt: float = 0.0005,
+        filter_order: int = 10,
+        displacement: float = 0.15,
+        t_mov: float = 0.3,
+        t_stop: float = 1.0,
+        accel_fraction: float = 0.2,
+        residual_scale=(20.0, 20.0, 20.0, 0.5),
+        command_scale=(400.0, 400.0, 400.0, 10.0),
+        effort_scale=(100.0, 100.0, 100.0, 1.0),
+        effort_weight: float = 1.0,
+        torque_limit=None,
+        max_tracking_error: float = 0.05,
+        payload_mass: float = 0.0,
+        payload_mass_range: tuple[float, float] | None = None,
+        sensor_noise_std: float = 0.0,
+        metrics_every_substep: bool = False,
+        render_mode: str | None = None,
+    ):
+        EzPickle.__init__(
+            self, controller, action_mode, d_xyz, hd_xyz, hd_theta, error_derivative,
+            control_dt, physics_dt, filter_order, displacement, t_mov, t_stop,
+            accel_fraction, residual_scale, command_scale, effort_scale, effort_weight,
+            torque_limit, max_tracking_error, payload_mass, payload_mass_range,
+            sensor_noise_std, metrics_every_substep, render_mode,
+        )
+        check_choice("controller", controller, SCARA_CONTROLLERS)
+        check_choice("error_derivative", error_derivative, ERROR_DERIVATIVES)
+        for name, v in (("effort_weight", effort_weight), ("payload_mass", payload_mass),
+                        ("sensor_noise_std", sensor_noise_std)):
+            if not np.isfinite(v) or v < 0:
+                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+        if not max_tracking_error > 0:
+            raise ValueError(f"max_tracking_error must be > 0 m, got {max_tracking_error!r}")
+        if payload_mass_range is not None:
+            lo, hi = payload_mass_range
+            if not (0 <= lo <= hi and np.isfinite(hi)):
+                raise ValueError(f"payload_mass_range must be (lo, hi) with 0 <= lo <= hi kg, got {payload_mass_range!r}")
+        self.controller_name = controller
+        self.arm = ScaraArm()
+        self.mj_model, self.mj_data = self.arm.model, self.arm.data
+        self.controller = CartesianImpedanceController(
+            scara_gains(controller, d_xyz, hd_xyz, hd_theta),
+            dt=control_dt, n=filter_order, error_derivative=error_derivative,
+        )
+        self.x_ref = self.arm.forward_kinematics(THETA_REF)
+        self.setpoint = GoReturnSetpoint(
+            x0=self.x_ref, displacements=scara_displacements(displacement),
+            t_mov=t_mov, t_stop=t_stop, alpha=accel_fraction,
+        )
+        self.effort_scale = self._per_actuator("effort_scale", effort_scale, 4)
+        self.effort_weight = float(effort_weight)
+        self.max_tracking_error = float(max_tracking_error)
+        self.payload_mass = float(payload_mass)
+        self.payload_mass_range = payload_mass_range
+        self.sensor_noise_std = float(sensor_noise_std)
+        names = ("x", "y", "z", "theta")
+        obs_names = (
+            *(f"e_{c}" for c in names), *(f"de_{c}" for c in names),
+            *(f"hde_{c}" for c in names), *(f"theta_{i}" for i in range(1, 5)),
+            *(f"dtheta_{i}" for i in range(1, 5)), *(f"tau_c_{i}" for i in range(1, 5)),
+            "v_ref_x", "v_ref_y", "v_ref_z", "a_ref_x", "a_ref_y", "a_ref_z", "phase",
+        )
+        n_steps = int(round(self.setpoint.duration / control_dt))
+        self._setup(
+            control_dt=control_dt, physics_dt=physics_dt, n_steps=n_steps,
+            action_mode=action_mode, command_names=("tau_1", "tau_2", "tau_3", "tau_4"),
+            residual_scale=residual_scale, command_scale=command_scale,
+            command_limit=torque_limit, obs_names=obs_names, render_mode=render_mode,
+            metrics_every_substep=metrics_every_substep,
+        )
+        self._obs_scale = np.concatenate([
+            [_E_SCALE] * 3 + [_E_TH_SCALE], [_DE_SCALE] * 4, [_HE_SCALE] * 4, [1.0] * 4,
+            [_THDOT_SCALE] * 4, self.command_scale, [_V_REF] * 3, [_A_REF] * 3, [1.0],
+        ])
+        self.metrics = EpisodeMetrics(self.metrics_dt, ("x", "y", "z"), self.command_names)
+        self._e = np.zeros(4)
+        self._de = np.zeros(4)
+        self._hde = np.zeros(4)
+        self._ref = (self.x_ref, np.zeros(4), np.zeros(4))
+
+    # ---- scenario hooks -----------------------------------------------------------
+    def _scenario_reset(self, options: dict) -> None:
+        payload = self.payload_mass
+        if self.payload_mass_range is not None:
+            payload += float(self.np_random.uniform(*self.payload_mass_range))
+        self.arm.set_payload(payload)
+        self.payload = payload
+        self.arm.set_joint_state(THETA_REF)
+        self.controller.reset()
+        self.metrics = EpisodeMetrics(self.metrics_dt, ("x", "y", "z"), self.command_names)
+
+    def _scenario_classical_command(self) -> np.ndarray:
+        theta = self.arm.joint_angles()
+        theta_dot = self.arm.joint_velocities()
+        if self.sensor_noise_std > 0:
+            theta = theta + self.np_random.normal(0.0, self.sensor_noise_std, 4)
+        self._ref = self.setpoint(self.time)
+        x_d, v_d, _ = self._ref
+        jac = self.arm.jacobian(theta)
+        self._e = x_d - self.arm.forward_kinematics(theta)
+        self._de = v_d - jac @ theta_dot
+        self._theta, self._theta_dot = theta, theta_dot
+        tau = self.controller.command(self._e, self._de, jac, self.arm.gravity_compensation(theta))
+        self._hde = self.controller.last_half_derivative
+        return tau
+
+    def _scenario_observation(self) -> np.ndarray:
+        _, v_d, a_d = self._ref
+        raw = np.concatenate([
+            self._e, self._de, self._hde, self._theta - THETA_REF, self._theta_dot,
+            self.classical_command, v_d[:3], a_d[:3], [self.time / self.setpoint.duration],
+        ])
+        return (raw / self._obs_scale).astype(np.float32)
+
+    def tracking_error(self, t: float) -> np.ndarray:
+        """True translational error x_d(t) - x of point E (m), from MuJoCo's site."""
+        return self.setpoint(t)[0][:3] - self.arm.end_effector()[:3]
+
+    def _scenario_record(self, command: np.ndarray, t: float) -> None:
+        self.metrics.add(t, self.tracking_error(t), command)
+
+    def _scenario_reward_terms(self, command: np.ndarray) -> dict[str, float]:
+        e = self._e_true = self.tracking_error(self.time)
+        terms = {
+            "tracking": -float(e @ e) / 1e-6 * self.control_dt,
+            "effort": -self.effort_weight
+            * float(np.sum((command / self.effort_scale) ** 2)) * self.control_dt,
+        }
+        if np.abs(e).max() > self.max_tracking_error:
+            terms["safety"] = -100.0
+        return terms
+
+    def _scenario_terminated(self) -> bool:
+        return bool(np.abs(self._e_true).max() > self.max_tracking_error)
+
+    def _scenario_info(self) -> dict:
+        return {"payload": self.payload}
+
+    def _scenario_metrics(self) -> dict:
+        out = self.metrics.summary(
+            settle_windows=self.setpoint.rest_windows(), settle_band=1e-4
+        )
+        out["settling_band"] = 1e-4
+        return out
+
+    def _render_camera(self):
+        return "overview"

@@ -1,0 +1,50 @@
+"""Every environment id, registered in one place, with what `fo-envs list` prints."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from gymnasium.envs.registration import register, registry
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    env_id: str
+    entry_point: str
+    max_episode_steps: int
+    controllers: tuple[str, ...]
+    default_controller: str
+    paper: str
+    scenario: str  # name used by `fo-envs reproduce`
+
+
+ENVS: dict[str, EnvSpec] = {
+    spec.env_id: spec
+    for spec in [
+        EnvSpec(
+            env_id="fo_envs/ScaraTracking-v0",
+            entry_point="fo_envs.envs.scara.env:ScaraTrackingEnv",
+            max_episode_steps=3120,  # 15.6 s at Ts = 5 ms
+            controllers=("kd", "kdhd", "khd"),
+            default_controller="kdhd",
+            paper="scara-rrfbr-kdhd-cartesian-control (Bruzzone & Nodehi 2022)",
+            scenario="scara",
+        ),
+    ]
+}
+
+
+def register_all() -> None:
+    for spec in ENVS.values():
+        if spec.env_id not in registry:
+            register(
+                id=spec.env_id,
+                entry_point=spec.entry_point,
+                max_episode_steps=spec.max_episode_steps,
+            )
+
+
+def env_spec(env_id: str) -> EnvSpec:
+    if env_id not in ENVS:
+        raise ValueError(f"unknown env id {env_id!r}; valid: {', '.join(ENVS)}")
+    return ENVS[env_id]

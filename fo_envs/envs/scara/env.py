@@ -124,7 +124,9 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
         if payload_mass_range is not None:
             lo, hi = payload_mass_range
             if not (0 <= lo <= hi and np.isfinite(hi)):
-                raise ValueError(f"payload_mass_range must be (lo, hi) with 0 <= lo <= hi kg, got {payload_mass_range!r}")
+                raise ValueError(
+                    f"payload_mass_range must be (lo, hi) with 0 <= lo <= hi kg, got {payload_mass_range!r}"
+                )
         self.controller_name = controller
         self.arm = ScaraArm()
         self.mj_model, self.mj_data = self.arm.model, self.arm.data

@@ -145,8 +145,7 @@ class ControlledEnv(gym.Env):
         u = self.command_from_action(action)
         self.applied_command = u
         self.mj_data.ctrl[:] = u
-        warn = self.mj_data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
-        bad_before = warn.number
+        bad_before = self._bad_state_count()
         t0 = self.time
         if self.metrics_every_substep:  # slower: one metrics sample per physics step
             for i in range(self.n_substeps):
@@ -156,7 +155,7 @@ class ControlledEnv(gym.Env):
             self._scenario_record(u, t0)
             mujoco.mj_step(self.mj_model, self.mj_data, nstep=self.n_substeps)
         self._step_count += 1
-        diverged = warn.number > bad_before or not (
+        diverged = self._bad_state_count() > bad_before or not (
             np.all(np.isfinite(self.mj_data.qpos)) and np.all(np.isfinite(self.mj_data.qvel))
         )
         info: dict[str, Any] = {"time": self.time, "diverged": bool(diverged)}
@@ -175,6 +174,17 @@ class ControlledEnv(gym.Env):
         if terminated or truncated:
             info["metrics"] = self._scenario_metrics()
         return obs, float(sum(terms.values())), bool(terminated), bool(truncated), info
+
+    _BAD_STATE_WARNINGS = (
+        mujoco.mjtWarning.mjWARN_BADQACC,
+        mujoco.mjtWarning.mjWARN_BADQVEL,
+        mujoco.mjtWarning.mjWARN_BADQPOS,
+    )
+
+    def _bad_state_count(self) -> int:
+        """MuJoCo's count of bad-state warnings; it resets the data by itself when one fires."""
+        w = self.mj_data.warning
+        return sum(int(w[i].number) for i in self._BAD_STATE_WARNINGS)
 
     def render(self):
         if self.render_mode != "rgb_array":

@@ -65,7 +65,7 @@
   </worldbody>
   <equality>
     <!-- closes the parallelogram: the tip of link 4 is pinned to link 5 -->
-    <connect name="four_bar" body1="link4" body2="link5" anchor="0.33 0 0" solref="0.001 1"/>
+    <connect name="four_bar" body1="link4" body2="link5" anchor="0.33 0 0" solref="0.001 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
   </equality>
   <actuator>
     <motor name="tau_1" joint="theta1"/>

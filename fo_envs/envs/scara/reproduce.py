@@ -1,0 +1,208 @@
+"""Reproduction of Bruzzone & Nodehi 2022: Table 2, the ICE/ISE maps (Figure 6), the
+iso-ICE line (eq. 20) and ISE along it (Figure 7).
+
+Every number comes from running ``ScaraTrackingEnv`` with zero residual (the classical
+controller) and metrics sampled at every physics step.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from fo_envs.envs.scara.env import ScaraTrackingEnv
+
+# Table 2 of the paper: errors in mm, torques in N m, ISE in m^2 s. ICE of KD from Section 5.
+PAPER_TABLE_2 = {
+    "KD": dict(e_x_max=4.979, e_y_max=3.833, e_z_max=2.676, e_x_mean=0.359, e_y_mean=0.352,
+               e_z_mean=0.187, tau_1_max=172.8, tau_2_max=90.2, tau_3_max=157.2, tau_4_max=1.67,
+               ise=2.41e-5, ice=44200.0),
+    "KDHD": dict(e_x_max=4.970, e_y_max=3.817, e_z_max=2.652, e_x_mean=0.338, e_y_mean=0.334,
+                 e_z_mean=0.176, tau_1_max=171.6, tau_2_max=94.2, tau_3_max=164.1, tau_4_max=1.57,
+                 ise=2.20e-5, ice=44200.0),
+    "KHD": dict(e_x_max=4.882, e_y_max=3.739, e_z_max=2.642, e_x_mean=0.320, e_y_mean=0.318,
+                e_z_mean=0.167, tau_1_max=191.6, tau_2_max=157.2, tau_3_max=167.9, tau_4_max=1.67,
+                ise=2.02e-5, ice=44200.0),
+}
+#: the three cases of Table 2 (controller name, d_xyz, hd_xyz)
+CASES = {"KD": ("kd", 5000.0, 0.0), "KDHD": ("kdhd", 2500.0, 23600.0), "KHD": ("khd", 0.0, 47200.0)}
+QUANTITIES = {  # name -> (metrics key, unit, factor from SI)
+    **{f"e_{c}_{s}": (f"e_{c}_{s}", "mm", 1e3) for s in ("max", "mean") for c in "xyz"},
+    **{f"tau_{i}_max": (f"tau_{i}_max", "N m", 1.0) for i in range(1, 5)},
+    "ise": ("ise", "m^2 s", 1.0),
+    "ice": ("ice", "N^2 m^2 s", 1.0),
+}
+# ICE is not in Table 2: the KDHD and KHD rows share KD's ICE by construction (Section 5).
+_ORDER = ["e_x_max", "e_y_max", "e_z_max", "e_x_mean", "e_y_mean", "e_z_mean",
+          "tau_1_max", "tau_2_max", "tau_3_max", "tau_4_max", "ise", "ice"]
+
+
+def run_case(controller: str, d_xyz: float, hd_xyz: float, **env_kwargs) -> dict:
+    """One episode of the paper's motion with zero residual; returns the metrics (SI)."""
+    kw = dict(metrics_every_substep=True, max_tracking_error=1.0)
+    kw.update(env_kwargs)
+    env = ScaraTrackingEnv(controller=controller, d_xyz=d_xyz, hd_xyz=hd_xyz, **kw)
+    env.reset(seed=0)
+    zero = np.zeros(4)
+    while True:
+        _, _, term, trunc, info = env.step(zero)
+        if term or trunc:
+            break
+    m = dict(info["metrics"])
+    m["diverged"] = bool(info["diverged"] or term)
+    return m
+
+
+def table_2(**env_kwargs) -> list[dict]:
+    rows = []
+    for case, (ctrl, d, hd) in CASES.items():
+        m = run_case(ctrl, d, hd, **env_kwargs)
+        for q in _ORDER:
+            key, unit, factor = QUANTITIES[q]
+            ours = float("nan") if m["diverged"] else m[key] * factor
+            paper = PAPER_TABLE_2[case][q]
+            rows.append(dict(case=case, quantity=q, unit=unit, paper=paper, ours=ours,
+                             diff_pct=100.0 * (ours - paper) / paper, diverged=m["diverged"]))
+    return rows
+
+
+def _kd_map_controller(hd: float) -> str:
+    return "kd" if hd == 0 else "kdhd"
+
+
+def ice_ise_maps(d_values, hd_values, progress: bool = True, **env_kwargs):
+    """ICE and ISE over the (d_xyz, hd_xyz) grid of Figure 6 (KD rotational gains at hd = 0)."""
+    ice = np.full((len(d_values), len(hd_values)), np.nan)
+    ise = np.full_like(ice, np.nan)
+    grid = [(i, j) for i in range(len(d_values)) for j in range(len(hd_values))]
+    for i, j in tqdm(grid, desc="Figure 6 grid", disable=not progress):
+        hd = float(hd_values[j])
+        m = run_case(_kd_map_controller(hd), float(d_values[i]), hd, **env_kwargs)
+        if not m["diverged"]:
+            ice[i, j], ise[i, j] = m["ice"], m["ise"]
+    return ice, ise
+
+
+def iso_ice_line(d_values, hd_values, ice, ice_target):
+    """Points (d, hd) where ICE(d, hd) = ice_target (linear interpolation along hd), and the
+    least-squares line hd = a + b d through them (the paper's eq. 20: a = 47200, b = -9.44)."""
+    pts = []
+    for i, d in enumerate(d_values):
+        row = ice[i]
+        for j in range(len(hd_values) - 1):
+            a, b = row[j] - ice_target, row[j + 1] - ice_target
+            if np.isfinite(a) and np.isfinite(b) and a * b <= 0 and a != b:
+                pts.append((float(d), float(hd_values[j] + (hd_values[j + 1] - hd_values[j]) * a / (a - b))))
+                break
+    if len(pts) < 2:
+        return pts, None
+    x, y = np.array(pts).T
+    b, a = np.polyfit(x, y, 1)
+    return pts, (float(a), float(b))
+
+
+def _print_table(rows):
+    print("Table 2 (paper vs ours; errors in mm, torques in N m, ISE in m^2 s, ICE in N^2 m^2 s)")
+    print(f"{'case':6s} {'quantity':10s} {'unit':10s} {'paper':>11s} {'ours':>11s} {'diff %':>8s}")
+    for r in rows:
+        print(f"{r['case']:6s} {r['quantity']:10s} {r['unit']:10s} {r['paper']:11.4g} "
+              f"{r['ours']:11.4g} {r['diff_pct']:8.1f}" + ("  (diverged)" if r["diverged"] else ""))
+
+
+def _plot_maps(path, d_values, hd_values, ice, ise, ice_target, line):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for ax, z, title in ((axes[0], ice, "ICE (N$^2$m$^2$s)"), (axes[1], ise, "ISE (m$^2$s)")):
+        cs = ax.contourf(d_values, hd_values, z.T, levels=14)
+        fig.colorbar(cs, ax=ax)
+        ax.contour(d_values, hd_values, ice.T, levels=[ice_target], colors="yellow", linestyles="--")
+        dd = np.linspace(min(d_values), max(d_values), 50)
+        ax.plot(dd, 47200 - 9.44 * dd, "r:", label="paper eq. 20")
+        if line is not None:
+            ax.plot(dd, line[0] + line[1] * dd, "w-", lw=1, label="ours, fitted")
+        ax.set_ylim(min(hd_values), max(hd_values))
+        ax.set_xlabel("$d_{xyz}$ (N s/m)")
+        ax.set_ylabel("$hd_{xyz}$ (N s$^{1/2}$/m)")
+        ax.set_title(title + "  (dashed: ICE of KD, d = 5000)")
+        ax.legend(loc="upper right", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _plot_line(path, d_line, hd_line, ise_line, tau_pct):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    ax = axes[0]
+    ax.plot(d_line, np.array(ise_line) * 1e5, "b.-", label="ISE, ours")
+    ax.plot([5000, 0], [2.41, 2.02], "bx--", label="ISE, paper (KD, KHD)")
+    ax.set_xlabel("$d_{xyz}$ (N s/m)")
+    ax.set_ylabel("ISE ($10^{-5}$ m$^2$s)")
+    ax2 = ax.twinx()
+    ax2.plot(d_line, hd_line, "C1-", label="$hd_{xyz}$ on the iso-ICE line")
+    ax2.set_ylabel("$hd_{xyz}$ (N s$^{1/2}$/m)")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.invert_xaxis()
+    ax = axes[1]
+    for i in range(4):
+        ax.plot(d_line, tau_pct[:, i], ".-", label=f"$\\tau_{i + 1}$")
+    ax.set_xlabel("$d_{xyz}$ (N s/m)")
+    ax.set_ylabel("max |torque| (% of KD)")
+    ax.invert_xaxis()
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bool = False,
+        **env_kwargs) -> dict:
+    """Table 2 beside the paper's; unless ``quick``, also Figures 6-7 (PNG in ``out_dir``)."""
+    rows = table_2(**env_kwargs)
+    result: dict = {"scenario": "scara", "rows": rows}
+    if not as_json:
+        _print_table(rows)
+    if not quick:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        d_values = np.linspace(2000, 6000, 5)
+        hd_values = np.linspace(0, 17000, 5)
+        ice, ise = ice_ise_maps(d_values, hd_values, progress=not as_json, **env_kwargs)
+        kd = run_case("kd", 5000.0, 0.0, **env_kwargs)
+        pts, line = iso_ice_line(d_values, hd_values, ice, kd["ice"])
+        _plot_maps(out / "scara_fig6_ice_ise_maps.png", d_values, hd_values, ice, ise, kd["ice"], line)
+        # Figure 7: along our fitted iso-ICE line (the paper's eq. 20 if ours cannot be fitted)
+        a, b = line if line is not None else (47200.0, -9.44)
+        d_line = np.linspace(5000, 0, 6)
+        hd_line = np.maximum(a + b * d_line, 0.0)
+        along = [run_case(_kd_map_controller(hd), d, hd, **env_kwargs) for d, hd in
+                 tqdm(list(zip(d_line, hd_line, strict=True)), desc="Figure 7 line", disable=as_json)]
+        ise_line = [np.nan if m["diverged"] else m["ise"] for m in along]
+        ice_line = [np.nan if m["diverged"] else m["ice"] for m in along]
+        tau_pct = np.array([[np.nan if m["diverged"] else 100 * m[f"tau_{i}_max"] / kd[f"tau_{i}_max"]
+                             if kd[f"tau_{i}_max"] > 0 else np.nan for i in range(1, 5)] for m in along])
+        _plot_line(out / "scara_fig7_iso_ice_line.png", d_line, hd_line, ise_line, tau_pct)
+        result["maps"] = {"d_xyz": d_values.tolist(), "hd_xyz": hd_values.tolist(),
+                          "ice": ice.tolist(), "ise": ise.tolist(), "ice_kd": kd["ice"]}
+        result["iso_ice"] = {"points": pts, "paper": {"a": 47200.0, "b": -9.44},
+                             "ours": None if line is None else {"a": line[0], "b": line[1]}}
+        result["line"] = {"d_xyz": d_line.tolist(), "hd_xyz": hd_line.tolist(), "ise": ise_line,
+                          "ice": ice_line, "tau_pct_of_kd": tau_pct.tolist()}
+        if not as_json:
+            fit = "could not be fitted" if line is None else f"hd = {line[0]:.0f} {line[1]:+.2f} d"
+            print(f"\nICE of KD (d = 5000): ours {kd['ice']:.0f}, paper 44200 N^2 m^2 s")
+            print(f"iso-ICE line: ours {fit}; paper hd = 47200 - 9.44 d (eq. 20)")
+            print("ISE along the line (d from 5000 to 0): ours "
+                  + ", ".join(f"{v:.3g}" for v in ise_line) + "; paper 2.41e-05 -> 2.02e-05")
+            print(f"plots: {out / 'scara_fig6_ice_ise_maps.png'}, {out / 'scara_fig7_iso_ice_line.png'}")
+    return result

@@ -88,7 +88,7 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
         hd_theta: float | None = None,
         error_derivative: str = "velocity",
         control_dt: float = 0.005,
-        physics_dt: float = 0.0005,
+        physics_dt: float = 0.001,
         filter_order: int = 10,
         displacement: float = 0.15,
         t_mov: float = 0.3,

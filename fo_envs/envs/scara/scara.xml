@@ -9,7 +9,7 @@
 -->
 <mujoco model="scara_rrfbr">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.0005" gravity="0 0 -9.81" integrator="RK4"/>
+  <option timestep="0.001" gravity="0 0 -9.81" integrator="RK4"/>
   <visual>
     <global offwidth="640" offheight="480"/>
   </visual>
@@ -65,7 +65,7 @@
   </worldbody>
   <equality>
     <!-- closes the parallelogram: the tip of link 4 is pinned to link 5 -->
-    <connect name="four_bar" body1="link4" body2="link5" anchor="0.33 0 0" solref="0.001 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
+    <connect name="four_bar" body1="link4" body2="link5" anchor="0.33 0 0" solref="0.002 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
   </equality>
   <actuator>
     <motor name="tau_1" joint="theta1"/>

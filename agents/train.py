@@ -1,0 +1,350 @@
+"""Train a residual agent on top of a classical controller.
+
+``train("fo_envs/ScaraTracking-v0", algo="sac", base="kdhd", steps=200_000)``
+builds the env with ``controller=base, action_mode="residual"``: the agent's
+action in [-1, 1]^m is scaled by ``residual_scale`` and *added* to the classical
+command, so the zero action is the classical controller exactly.
+
+Why SAC by default
+------------------
+* The actions are continuous torques, so DQN-style methods are out; SAC, TD3
+  and PPO are the candidates.
+* An episode is 3120 steps of a 10-substep MuJoCo simulation plus the
+  controller: not free, and the machine is small. Off-policy methods (SAC,
+  TD3) reuse every transition many times from a replay buffer; PPO throws its
+  rollouts away after a few epochs and typically needs 5-10x more samples on
+  continuous control.
+* A residual policy must *start* at the zero residual, so that the first
+  episodes are the classical controller plus small exploration rather than
+  random torques. SAC's deterministic action is ``tanh(mu(s))``: we shrink the
+  last layer of ``mu`` (``init_scale``) so it starts at ~0, and start the
+  exploration at a small standard deviation (``log_std_init``, the bias of the
+  log-std head) instead of SB3's std ~ 1 (which is noise spanning the whole
+  +-residual_scale range, i.e. +-20 N m on the SCARA). The automatic entropy
+  tuning then adapts the noise, which TD3's fixed Gaussian noise cannot.
+  TD3 and PPO are available through ``algo=``; the same near-zero init is
+  applied to their actor output (and PPO's ``log_std_init``).
+* Reward scale: the SCARA per-step reward is ~-2e-3 (the episode sums to
+  -ISE/1 mm^2 - ICE/(100 N m)^2 ~ -6.5), tiny next to SAC's entropy bonus. The
+  learner sees ``reward_scale * r`` (``reward_scale=100``); the Monitor logs and
+  all evaluations use the env's own reward.
+* gamma: a residual torque changes the tracking error within the closed-loop
+  time constants of the controller (tens of ms), not over the 15.6 s episode,
+  so the credit-assignment horizon is short. ``gamma=0.98`` (horizon ~50 steps
+  = 0.25 s) keeps the critic's targets well conditioned; gamma near 1 with
+  3120-step episodes would make the values large and slow to learn for no gain.
+
+Outputs, in ``out_dir``: ``<name>.zip`` (the SB3 model), ``<name>.json`` (the
+sidecar: algo, env_id, base, env_kwargs, steps, seed, command,
+hyperparameters, versions, wall time), ``progress.csv`` and ``log.txt`` (SB3
+logger: csv + stdout), ``monitor.csv`` (per-episode raw reward and length),
+``checkpoints/`` and, with ``eval_freq``, ``best_model.zip`` and
+``evaluations.npz``. ``name`` is ``<env name>_<base>_<algo>_seed<seed>``.
+
+Seeding: the model (torch, numpy, random), the env reset and the action space
+are seeded with ``seed``; torch runs with one thread (set in ``train``, recorded
+in the sidecar). SB3 does not promise bit-identical training across machines or
+library versions, only on the same setup.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import shlex
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+ALGOS = ("sac", "td3", "ppo")
+
+#: hyperparameters per algorithm; the keys that are not SB3 constructor arguments are
+#: ``reward_scale``, ``init_scale`` and (for SAC/TD3) ``log_std_init`` / ``action_noise_std``.
+DEFAULT_HYPERPARAMETERS: dict[str, dict[str, Any]] = {
+    "sac": {
+        "learning_rate": 3e-4,
+        "buffer_size": 300_000,
+        "learning_starts": 1_000,
+        "batch_size": 256,
+        "tau": 0.005,
+        "gamma": 0.98,
+        "train_freq": 1,
+        "gradient_steps": 1,
+        "ent_coef": "auto_0.01",
+        "target_entropy": "auto",
+        "net_arch": [256, 256],
+        "log_std_init": -2.5,
+        "init_scale": 0.01,
+        "reward_scale": 100.0,
+    },
+    "td3": {
+        "learning_rate": 1e-3,
+        "buffer_size": 300_000,
+        "learning_starts": 1_000,
+        "batch_size": 256,
+        "tau": 0.005,
+        "gamma": 0.98,
+        "train_freq": 1,
+        "gradient_steps": 1,
+        "policy_delay": 2,
+        "target_policy_noise": 0.05,
+        "target_noise_clip": 0.1,
+        "action_noise_std": 0.1,
+        "net_arch": [256, 256],
+        "init_scale": 0.01,
+        "reward_scale": 100.0,
+    },
+    "ppo": {
+        "learning_rate": 3e-4,
+        "n_steps": 3120,
+        "batch_size": 240,
+        "n_epochs": 10,
+        "gamma": 0.98,
+        "gae_lambda": 0.95,
+        "clip_range": 0.2,
+        "ent_coef": 0.0,
+        "net_arch": [256, 256],
+        "log_std_init": -2.0,
+        "init_scale": 0.01,
+        "reward_scale": 100.0,
+    },
+}
+
+TORCH_THREADS = 1
+
+
+def _env_spec(env_id: str):
+    from fo_envs.registry import ENVS
+
+    if env_id not in ENVS:
+        raise ValueError(f"unknown env id {env_id!r}; valid: {', '.join(ENVS)}")
+    return ENVS[env_id]
+
+
+def _check_inputs(env_id: str, algo: str, base: str, steps, seed, env_kwargs, eval_freq):
+    spec = _env_spec(env_id)
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
+    if base not in spec.controllers:
+        raise ValueError(
+            f"base {base!r} is not a controller of {env_id}; valid: {', '.join(spec.controllers)}"
+        )
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps <= 0:
+        raise ValueError(f"steps must be a positive integer, got {steps!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    if eval_freq is not None and (
+        isinstance(eval_freq, bool) or not isinstance(eval_freq, (int, np.integer)) or eval_freq <= 0
+    ):
+        raise ValueError(f"eval_freq must be None or a positive integer, got {eval_freq!r}")
+    env_kwargs = dict(env_kwargs or {})
+    for key, want in (("controller", base), ("action_mode", "residual")):
+        if key in env_kwargs and env_kwargs[key] != want:
+            raise ValueError(
+                f"env_kwargs[{key!r}]={env_kwargs[key]!r} conflicts with training a residual agent on "
+                f"base={base!r}; valid: {want!r} (or leave it out)"
+            )
+    return {**env_kwargs, "controller": base, "action_mode": "residual"}
+
+
+def model_name(env_id: str, algo: str, base: str, seed: int) -> str:
+    """``fo_envs/ScaraTracking-v0`` -> ``ScaraTracking-v0_kdhd_sac_seed0``."""
+    return f"{env_id.split('/')[-1]}_{base}_{algo}_seed{seed}"
+
+
+def make_env(env_id: str, env_kwargs: dict, monitor_file: str | None = None, reward_scale: float = 1.0):
+    """The training env: ``gym.make`` -> ``Monitor`` (raw reward) -> reward scaling for the learner."""
+    from stable_baselines3.common.monitor import Monitor
+
+    import fo_envs  # noqa: F401  (registers the ids)
+
+    env = Monitor(gym.make(env_id, **env_kwargs), filename=monitor_file, info_keywords=())
+    if reward_scale != 1.0:
+        env = gym.wrappers.TransformReward(env, _Scale(reward_scale))
+    return env
+
+
+class _Scale:
+    """Picklable ``r -> k * r``."""
+
+    def __init__(self, k: float):
+        self.k = float(k)
+
+    def __call__(self, r):
+        return self.k * r
+
+
+def _versions() -> dict[str, str]:
+    import importlib.metadata as md
+
+    out = {"python": platform.python_version()}
+    for pkg in ("fo-envs", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy"):
+        try:
+            out[pkg] = md.version(pkg)
+        except md.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def _git_commit() -> str | None:
+    """The fo-envs checkout's commit (with ``+dirty`` if it has local changes), or None."""
+    import subprocess
+
+    root = Path(__file__).resolve().parent.parent
+    try:
+        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
+                             timeout=5, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return sha + ("+dirty" if dirty else "")
+
+
+def _shrink_output_layers(model, algo: str, init_scale: float, log_std_init: float | None) -> None:
+    """Start the policy at the zero residual: shrink the actor's output layer, set the initial std."""
+    import torch
+
+    with torch.no_grad():
+        if algo == "sac":
+            layers = [model.actor.mu]
+            model.actor.log_std.weight.mul_(init_scale)
+            model.actor.log_std.bias.fill_(log_std_init)
+        elif algo == "td3":
+            mu = model.actor.mu
+            layers = [m for m in mu if isinstance(m, torch.nn.Linear)][-1:]
+            model.actor_target.load_state_dict(model.actor.state_dict())
+        else:  # ppo: action_net is the mean; log_std is set through policy_kwargs
+            layers = [model.policy.action_net]
+        for layer in layers:
+            layer.weight.mul_(init_scale)
+            layer.bias.zero_()
+        if algo == "td3":
+            model.actor_target.load_state_dict(model.actor.state_dict())
+
+
+def _build_model(algo: str, env, hp: dict, seed: int):
+    import stable_baselines3 as sb3
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    hp = dict(hp)
+    hp.pop("reward_scale")
+    init_scale = hp.pop("init_scale")
+    net_arch = hp.pop("net_arch")
+    policy_kwargs: dict[str, Any] = {"net_arch": net_arch}
+    log_std_init = None
+    if algo == "sac":
+        log_std_init = hp.pop("log_std_init")
+        model = sb3.SAC("MlpPolicy", env, policy_kwargs=policy_kwargs, seed=seed, verbose=1, **hp)
+    elif algo == "td3":
+        m = env.action_space.shape[0]
+        std = hp.pop("action_noise_std")
+        noise = NormalActionNoise(np.zeros(m), std * np.ones(m))
+        model = sb3.TD3("MlpPolicy", env, policy_kwargs=policy_kwargs, action_noise=noise, seed=seed,
+                        verbose=1, **hp)
+    else:
+        policy_kwargs["log_std_init"] = hp.pop("log_std_init")
+        model = sb3.PPO("MlpPolicy", env, policy_kwargs=policy_kwargs, seed=seed, verbose=1, **hp)
+    _shrink_output_layers(model, algo, init_scale, log_std_init)
+    return model
+
+
+def reconstruct_command(env_id, algo, base, steps, seed, out_dir, eval_freq=None) -> str:
+    parts = ["fo-envs", "train", env_id, "--algo", algo, "--base", base, "--steps", str(steps),
+             "--seed", str(seed), "--out", str(out_dir)]
+    if eval_freq is not None:
+        parts += ["--eval-freq", str(eval_freq)]
+    return shlex.join(parts)
+
+
+def train(
+    env_id: str,
+    algo: str = "sac",
+    base: str = "kdhd",
+    steps: int = 200_000,
+    seed: int = 0,
+    out_dir: str | Path = "runs/agents",
+    env_kwargs: dict | None = None,
+    progress: bool = True,
+    command: str | None = None,
+    eval_freq: int | None = None,
+) -> Path:
+    """Train a residual ``algo`` agent on ``base`` in ``env_id``; return the path of the saved ``.zip``.
+
+    ``env_kwargs`` are passed to ``gym.make`` (``controller=base`` and
+    ``action_mode="residual"`` are added; conflicting values raise ``ValueError``).
+    ``command`` is recorded in the sidecar (default: the equivalent ``fo-envs train``
+    line). ``eval_freq`` (steps) adds a deterministic evaluation episode every
+    ``eval_freq`` steps and keeps ``best_model.zip``.
+    """
+    return train_model(env_id, algo, base, steps, seed, out_dir, env_kwargs, progress, command, eval_freq)[1]
+
+
+def train_model(
+    env_id: str,
+    algo: str = "sac",
+    base: str = "kdhd",
+    steps: int = 200_000,
+    seed: int = 0,
+    out_dir: str | Path = "runs/agents",
+    env_kwargs: dict | None = None,
+    progress: bool = True,
+    command: str | None = None,
+    eval_freq: int | None = None,
+):
+    """As :func:`train`, but return ``(model, zip_path, sidecar)`` with the in-memory model."""
+    algo = algo.lower() if isinstance(algo, str) else algo
+    full_kwargs = _check_inputs(env_id, algo, base, steps, seed, env_kwargs, eval_freq)
+    steps, seed = int(steps), int(seed)
+
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.logger import configure
+
+    torch.set_num_threads(TORCH_THREADS)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    name = model_name(env_id, algo, base, seed)
+    hp = dict(DEFAULT_HYPERPARAMETERS[algo])
+
+    env = make_env(env_id, full_kwargs, str(out / "monitor.csv"), hp["reward_scale"])
+    model = _build_model(algo, env, hp, seed)
+    model.set_logger(configure(str(out), ["stdout", "csv", "log"]))
+
+    callbacks = [CheckpointCallback(save_freq=max(steps // 10, 1000), save_path=str(out / "checkpoints"),
+                                    name_prefix=name)]
+    if eval_freq is not None:
+        eval_env = make_env(env_id, full_kwargs)
+        callbacks.append(EvalCallback(eval_env, eval_freq=eval_freq, n_eval_episodes=1, deterministic=True,
+                                      best_model_save_path=str(out), log_path=str(out), verbose=1))
+    commit = _git_commit()
+    t0 = time.time()
+    model.learn(total_timesteps=steps, callback=CallbackList(callbacks), progress_bar=progress)
+    wall = time.time() - t0
+
+    zip_path = out / f"{name}.zip"
+    model.save(zip_path)
+    sidecar = {
+        "name": name,
+        "algo": algo,
+        "env_id": env_id,
+        "base": base,
+        "env_kwargs": full_kwargs,
+        "steps": steps,
+        "seed": seed,
+        "command": command if command is not None else reconstruct_command(
+            env_id, algo, base, steps, seed, out_dir, eval_freq),
+        "hyperparameters": {**hp, "policy": "MlpPolicy", "eval_freq": eval_freq},
+        "versions": _versions(),
+        "git_commit": commit,
+        "torch_threads": TORCH_THREADS,
+        "wall_time_s": round(wall, 2),
+        "steps_per_s": round(steps / wall, 2) if wall > 0 else None,
+        "model": zip_path.name,
+    }
+    zip_path.with_suffix(".json").write_text(json.dumps(sidecar, indent=2, default=str) + "\n")
+    env.close()
+    return model, zip_path, sidecar

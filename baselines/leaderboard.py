@@ -1,0 +1,180 @@
+"""Leaderboards from the runner's JSON lines: one table (and plot) per env.
+
+``leaderboard(dir)`` loads every ``*.jsonl`` under ``dir`` (recursively), groups
+the rows by ``(env_id, policy)`` and returns, per env, one entry per policy sorted
+by mean episode return (best first). Means and standard deviations are over
+episodes (population std, ``ddof=0``, as SB3's ``evaluate_policy``); metrics that
+are missing or null in a row are left out of that metric's mean.
+
+Rows for one policy recorded with different ``env_kwargs`` are still one group;
+such a group is flagged (``mixed_env_kwargs``, a ``*`` in the table) — keep
+different conditions in different directories to compare them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from collections import defaultdict
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: metrics aggregated besides the reward (each gets ``<name>_mean`` and ``<name>_std``)
+METRICS = ("ise", "ice", "e_max", "effort_max")
+
+
+def load_rows(directory: str | Path) -> list[dict[str, Any]]:
+    """All rows of all ``*.jsonl`` files under ``directory`` (malformed lines are skipped with a warning)."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise ValueError(f"results directory {directory} does not exist")
+    rows = []
+    for path in sorted(directory.rglob("*.jsonl")):
+        for lineno, line in enumerate(path.read_text().splitlines(), start=1):
+            if not line.strip():
+                continue
+            try:
+                row = json.loads(line)
+            except json.JSONDecodeError as exc:
+                warnings.warn(f"{path}:{lineno}: skipping malformed line ({exc})", stacklevel=2)
+                continue
+            if isinstance(row, dict) and "env_id" in row and "policy" in row:
+                rows.append(row)
+            else:
+                warnings.warn(f"{path}:{lineno}: skipping a line without env_id/policy", stacklevel=2)
+    return rows
+
+
+def _mean_std(values: Iterable[Any]) -> tuple[float, float]:
+    vals = [float(v) for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))]
+    if not vals:
+        return float("nan"), float("nan")
+    arr = np.asarray(vals)
+    return float(arr.mean()), float(arr.std())
+
+
+def aggregate(rows: Iterable[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    """``{env_id: [entry, ...]}``, entries sorted by ``reward_mean`` descending.
+
+    An entry has ``policy, policy_kind, episodes, reward_mean, reward_std,
+    <metric>_mean, <metric>_std`` for each of ``METRICS``, ``diverged`` (count) and
+    ``mixed_env_kwargs``.
+    """
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for row in rows:
+        groups[(row["env_id"], str(row["policy"]))].append(row)
+    table: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for (env_id, policy), rs in groups.items():
+        entry: dict[str, Any] = {
+            "policy": policy,
+            "policy_kind": rs[0].get("policy_kind", "other"),
+            "episodes": len(rs),
+        }
+        entry["reward_mean"], entry["reward_std"] = _mean_std(r.get("reward") for r in rs)
+        for m in METRICS:
+            entry[f"{m}_mean"], entry[f"{m}_std"] = _mean_std(r.get(m) for r in rs)
+        entry["diverged"] = sum(bool(r.get("diverged")) for r in rs)
+        kwargs = {json.dumps(r.get("env_kwargs"), sort_keys=True) for r in rs}
+        entry["mixed_env_kwargs"] = len(kwargs) > 1
+        table[env_id].append(entry)
+    for entries in table.values():
+        entries.sort(key=lambda e: (-e["reward_mean"] if math.isfinite(e["reward_mean"]) else math.inf,
+                                    e["policy"]))
+    return dict(sorted(table.items()))
+
+
+def _fmt(x: float, spec: str = ".4g") -> str:
+    return "-" if x is None or not math.isfinite(x) else format(x, spec)
+
+
+def format_table(env_id: str, entries: list[dict[str, Any]]) -> str:
+    """A plain-text table for one env."""
+    header = ["policy", "episodes", "reward (mean ± std)", "ISE", "ICE",
+              "e_max (mm)", "effort_max"]
+    lines = []
+    for e in entries:
+        mark = " *" if e["mixed_env_kwargs"] else ""
+        div = f" ({e['diverged']} diverged)" if e["diverged"] else ""
+        lines.append([
+            f"{e['policy']}{mark}",
+            f"{e['episodes']}{div}",
+            f"{_fmt(e['reward_mean'], '.6g')} ± {_fmt(e['reward_std'], '.3g')}",
+            _fmt(e["ise_mean"]),
+            _fmt(e["ice_mean"]),
+            _fmt(e["e_max_mean"] * 1e3 if math.isfinite(e["e_max_mean"]) else e["e_max_mean"]),
+            _fmt(e["effort_max_mean"]),
+        ])
+    widths = [max(len(str(c)) for c in col) for col in zip(header, *lines, strict=False)]
+
+    def fmt_row(cells):
+        return "  ".join(str(c).ljust(w) for c, w in zip(cells, widths, strict=True)).rstrip()
+
+    out = [env_id, fmt_row(header), fmt_row(["-" * w for w in widths])]
+    out += [fmt_row(r) for r in lines]
+    if any(e["mixed_env_kwargs"] for e in entries):
+        out.append("* rows recorded with different env_kwargs are pooled")
+    return "\n".join(out)
+
+
+def plot_path(directory: str | Path, env_id: str) -> Path:
+    """``<dir>/leaderboard_<name>.png``, ``<name>`` being the id without its namespace."""
+    name = env_id.split("/")[-1].replace("/", "_")
+    return Path(directory) / f"leaderboard_{name}.png"
+
+
+def plot_env(env_id: str, entries: list[dict[str, Any]], path: str | Path) -> Path:
+    """Reward vs ICE, with error bars (std over episodes), one labelled point per policy."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colors = {"classical": "tab:blue", "agent": "tab:orange", "other": "tab:gray"}
+    fig, ax = plt.subplots(figsize=(7, 5))
+    try:
+        xs = []
+        for i, e in enumerate(entries):
+            x, y = e["ice_mean"], e["reward_mean"]
+            if not (math.isfinite(x) and math.isfinite(y)):
+                continue
+            xs.append(x)
+            ax.errorbar(x, y, xerr=e["ice_std"], yerr=e["reward_std"], fmt="o", capsize=3,
+                        color=colors.get(e["policy_kind"], "tab:gray"))
+            label = e["policy"] if len(e["policy"]) <= 30 else "…" + e["policy"][-29:]
+            # staggered offsets so that close points keep readable labels
+            ax.annotate(label, (x, y), textcoords="offset points", xytext=(6, 6 - 11 * (i % 3)),
+                        fontsize=8)
+        if xs and min(xs) > 0 and max(xs) / min(xs) > 100:
+            ax.set_xscale("log")
+        ax.set_xlabel("ICE (integral of squared actuator efforts)")
+        ax.set_ylabel("episode return")
+        ax.set_title(env_id)
+        ax.grid(True, alpha=0.3)
+        fig.tight_layout()
+        path = Path(path)
+        fig.savefig(path, dpi=120)
+    finally:
+        plt.close(fig)
+    return path
+
+
+def leaderboard(directory: str | Path, plot: bool = False, echo: bool = True) -> dict[str, list[dict]]:
+    """Aggregate ``directory``'s results, print one table per env (``echo``), and with
+    ``plot`` write ``leaderboard_<env>.png`` into ``directory``. Returns the tables."""
+    table = aggregate(load_rows(directory))
+    if echo:
+        if not table:
+            print(f"no results (*.jsonl) under {directory}")
+        for env_id, entries in table.items():
+            print(format_table(env_id, entries))
+            print()
+    if plot:
+        for env_id, entries in table.items():
+            p = plot_env(env_id, entries, plot_path(directory, env_id))
+            if echo:
+                print(f"wrote {p}")
+    return table

@@ -1,0 +1,81 @@
+"""``fo-envs bench``: env steps per second against bare MuJoCo physics on the same model.
+
+``run(env_id, steps)`` times ``steps`` env steps (residual mode, zero action,
+through ``gym.make`` so the wrappers count, resets included when an episode
+ends), then ``steps`` bare ``mujoco.mj_step(model, data, nstep=n_substeps)``
+calls on the env's own ``mj_model``/``mj_data`` (one env step's worth of physics
+each). ``ratio = env_steps_per_s / physics_only_steps_per_s`` is the share of the
+bare physics speed the env keeps (1 = no overhead). Both loops are warmed up first.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from fo_envs.registry import register_all
+
+DEFAULT_ENV = "fo_envs/ScaraTracking-v0"
+
+
+def _time_env(env, steps: int) -> float:
+    zero = np.zeros(env.action_space.shape)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(zero)
+        if terminated or truncated:
+            env.reset()
+    return time.perf_counter() - t0
+
+
+def _time_physics(model, data, n_substeps: int, steps: int) -> float:
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(model, data, nstep=n_substeps)
+    return time.perf_counter() - t0
+
+
+def run(env_id: str = DEFAULT_ENV, steps: int = 3000, as_json: bool = False) -> dict[str, float]:
+    """Measure and print; returns ``{"env_steps_per_s", "physics_only_steps_per_s", "ratio"}``."""
+    steps = int(steps)
+    if steps < 1:
+        raise ValueError(f"steps must be >= 1, got {steps}")
+    register_all()
+    env = gym.make(env_id, action_mode="residual")
+    try:
+        env.reset(seed=0)
+        warm = max(10, min(steps // 10, 200))
+        _time_env(env, warm)
+        env.reset(seed=0)
+        env_s = _time_env(env, steps)
+
+        base = env.unwrapped
+        model, data, n_sub = base.mj_model, base.mj_data, int(base.n_substeps)
+        env.reset(seed=0)
+        data.ctrl[:] = base.classical_command  # hold the first classical command
+        _time_physics(model, data, n_sub, warm)
+        env.reset(seed=0)
+        data.ctrl[:] = base.classical_command
+        phys_s = _time_physics(model, data, n_sub, steps)
+    finally:
+        env.close()
+    env_rate = steps / env_s
+    phys_rate = steps / phys_s
+    result = {
+        "env_steps_per_s": env_rate,
+        "physics_only_steps_per_s": phys_rate,
+        "ratio": env_rate / phys_rate,
+    }
+    if as_json:
+        print(json.dumps(result))
+    else:
+        print(
+            f"{env_id}: {env_rate:,.0f} env steps/s (residual, zero action) vs "
+            f"{phys_rate:,.0f} steps/s of bare mj_step(nstep={n_sub}); "
+            f"ratio {result['ratio']:.2f} over {steps} steps"
+        )
+    return result

@@ -1,0 +1,216 @@
+"""The ``fo-envs`` command line.
+
+::
+
+    fo-envs list
+    fo-envs eval ENV_ID --policy NAME_OR_PATH [--episodes N] [--seed S] [--out DIR]
+                 [--env-kwarg key=value ...]
+    fo-envs leaderboard DIR [--plot]
+    fo-envs train ENV_ID [--algo sac|td3|ppo] [--base NAME] [--steps N] [--seed S] [--out DIR]
+    fo-envs reproduce SCENARIO [--json] [--out DIR] [--quick]
+    fo-envs bench [ENV_ID] [--steps N] [--json]
+
+``baselines`` and ``agents`` are imported inside the subcommands, so importing
+``fo_envs`` never needs them. Bad input exits with status 2 and a message.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import json
+import shlex
+import sys
+from collections.abc import Sequence
+
+from fo_envs.registry import ENVS
+
+PROG = "fo-envs"
+ALGOS = ("sac", "td3", "ppo")
+
+
+def _parse_value(text: str):
+    """``key=value`` values: JSON, else a Python literal, else the string itself."""
+    for parse in (json.loads, ast.literal_eval):
+        try:
+            return parse(text)
+        except (ValueError, SyntaxError, TypeError):
+            continue
+    return text
+
+
+def _env_kwargs(parser: argparse.ArgumentParser, items: Sequence[str] | None) -> dict:
+    out = {}
+    for item in items or ():
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip().isidentifier():
+            parser.error(f"--env-kwarg expects key=value (e.g. payload_mass=0.5), got {item!r}")
+        out[key.strip()] = _parse_value(value)
+    return out
+
+
+def _check_env_id(parser: argparse.ArgumentParser, env_id: str) -> None:
+    if env_id not in ENVS:
+        parser.error(f"unknown env id {env_id!r}; valid: {', '.join(ENVS)}")
+
+
+def _scenarios() -> list[str]:
+    """Scenarios ``reproduce`` knows (from ``fo_envs.reproduce.SCENARIOS``, else the registry)."""
+    try:
+        from fo_envs.reproduce import SCENARIOS
+
+        return list(SCENARIOS)
+    except ImportError:
+        return list(dict.fromkeys(spec.scenario for spec in ENVS.values()))
+
+
+# ---- subcommands ---------------------------------------------------------------------
+def cmd_list(args, parser) -> int:
+    rows = [("env id", "controllers", "default", "scenario", "paper")]
+    for s in ENVS.values():
+        rows.append((s.env_id, ", ".join(s.controllers), s.default_controller, s.scenario, s.paper))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]) - 1)]
+    for r in rows:
+        print("  ".join(c.ljust(w) for c, w in zip(r[:-1], widths, strict=True)) + "  " + r[-1])
+    return 0
+
+
+def cmd_eval(args, parser) -> int:
+    _check_env_id(parser, args.env_id)
+    if args.episodes < 1:
+        parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    kwargs = _env_kwargs(parser, args.env_kwarg)
+    from baselines.leaderboard import aggregate, format_table
+    from baselines.runner import RESULTS_FILE, evaluate
+
+    try:
+        rows = evaluate(args.env_id, args.policy, episodes=args.episodes, seed=args.seed,
+                        env_kwargs=kwargs, out_dir=args.out, progress=not args.no_progress)
+    except (ValueError, TypeError) as exc:  # bad policy name, env kwarg or model
+        parser.error(str(exc))
+    for env_id, entries in aggregate(rows).items():
+        print(format_table(env_id, entries))
+    print(f"appended {len(rows)} rows to {args.out}/{RESULTS_FILE}")
+    return 0
+
+
+def cmd_leaderboard(args, parser) -> int:
+    from baselines.leaderboard import leaderboard
+
+    try:
+        leaderboard(args.dir, plot=args.plot)
+    except ValueError as exc:
+        parser.error(str(exc))
+    return 0
+
+
+def cmd_train(args, parser) -> int:
+    _check_env_id(parser, args.env_id)
+    spec = ENVS[args.env_id]
+    base = args.base or spec.default_controller
+    if base not in spec.controllers:
+        parser.error(f"unknown --base {base!r} for {args.env_id}; valid: {', '.join(spec.controllers)}")
+    if args.steps < 1:
+        parser.error(f"--steps must be >= 1, got {args.steps}")
+    if args.eval_freq is not None and args.eval_freq < 1:
+        parser.error(f"--eval-freq must be >= 1, got {args.eval_freq}")
+    try:
+        from agents.train import train
+    except ImportError as exc:
+        print(f"{PROG} train: training needs the agents package and stable-baselines3 "
+              f"(pip install -e '.[train]'): {exc}", file=sys.stderr)
+        return 1
+    extra = {} if args.eval_freq is None else {"eval_freq": args.eval_freq}
+    path = train(args.env_id, algo=args.algo, base=base, steps=args.steps, seed=args.seed,
+                 out_dir=args.out, env_kwargs=None, progress=True, command=args.command_line, **extra)
+    print(f"saved {path}")
+    return 0
+
+
+def cmd_reproduce(args, parser) -> int:
+    scenarios = _scenarios()
+    if args.scenario not in scenarios:
+        parser.error(f"unknown scenario {args.scenario!r}; valid: {', '.join(scenarios)}")
+    from fo_envs import reproduce
+
+    result = reproduce.run(args.scenario, as_json=args.json, out_dir=args.out, quick=args.quick)
+    return result if isinstance(result, int) and not isinstance(result, bool) else 0
+
+
+def cmd_bench(args, parser) -> int:
+    _check_env_id(parser, args.env_id)
+    if args.steps < 1:
+        parser.error(f"--steps must be >= 1, got {args.steps}")
+    from fo_envs import bench
+
+    bench.run(args.env_id, steps=args.steps, as_json=args.json)
+    return 0
+
+
+# ---- parser --------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    ids = ", ".join(ENVS)
+    parser = argparse.ArgumentParser(
+        prog=PROG, description="Gymnasium robot-control envs from published papers.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = sub.add_parser("list", help="env ids, their classical controllers and papers")
+    p.set_defaults(func=cmd_list, subparser=p)
+
+    p = sub.add_parser("eval", help="evaluate a policy; append rows to DIR/results.jsonl")
+    p.add_argument("env_id", metavar="ENV_ID", help=f"one of: {ids}")
+    p.add_argument("--policy", required=True, metavar="NAME_OR_PATH",
+                   help="a classical controller (see `list`), zero, random, or an SB3 model .zip")
+    p.add_argument("--episodes", type=int, default=5)
+    p.add_argument("--seed", type=int, default=0, help="episodes use seeds SEED .. SEED+N-1")
+    p.add_argument("--out", default="runs", metavar="DIR", help="results directory (default: runs)")
+    p.add_argument("--env-kwarg", action="append", metavar="KEY=VALUE",
+                   help="env keyword argument (JSON or Python literal values), repeatable")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_eval, subparser=p)
+
+    p = sub.add_parser("leaderboard", help="tables (and plots) of the results under DIR")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("--plot", action="store_true", help="write DIR/leaderboard_<env>.png")
+    p.set_defaults(func=cmd_leaderboard, subparser=p)
+
+    p = sub.add_parser("train", help="train a residual agent (Stable-Baselines3)")
+    p.add_argument("env_id", metavar="ENV_ID", help=f"one of: {ids}")
+    p.add_argument("--algo", choices=ALGOS, default="sac")
+    p.add_argument("--base", default=None, metavar="NAME",
+                   help="classical controller under the residual (default: the env's default)")
+    p.add_argument("--steps", type=int, default=200_000)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="runs/agents", metavar="DIR", help="default: runs/agents")
+    p.add_argument("--eval-freq", type=int, default=None, metavar="STEPS",
+                   help="evaluate every STEPS steps and keep best_model.zip")
+    p.set_defaults(func=cmd_train, subparser=p)
+
+    p = sub.add_parser("reproduce", help="run a paper's case; its numbers beside ours")
+    p.add_argument("scenario", metavar="SCENARIO", help=f"one of: {', '.join(_scenarios())}")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--out", default="runs/reproduce", metavar="DIR", help="default: runs/reproduce")
+    p.add_argument("--quick", action="store_true", help="a shorter run (for smoke tests)")
+    p.set_defaults(func=cmd_reproduce, subparser=p)
+
+    p = sub.add_parser("bench", help="env steps/s against bare MuJoCo physics")
+    p.add_argument("env_id", metavar="ENV_ID", nargs="?", default="fo_envs/ScaraTracking-v0",
+                   help=f"one of: {ids} (default: fo_envs/ScaraTracking-v0)")
+    p.add_argument("--steps", type=int, default=3000)
+    p.add_argument("--json", action="store_true",
+                   help='print {"env_steps_per_s", "physics_only_steps_per_s", "ratio"}')
+    p.set_defaults(func=cmd_bench, subparser=p)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    args.command_line = shlex.join([PROG, *argv])
+    return args.func(args, args.subparser)  # errors print the subcommand's usage
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

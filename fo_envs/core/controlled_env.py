@@ -156,7 +156,7 @@ class ControlledEnv(gym.Env):
             mujoco.mj_step(self.mj_model, self.mj_data, nstep=self.n_substeps)
         self._step_count += 1
         diverged = self._bad_state_count() > bad_before or not (
-            np.all(np.isfinite(self.mj_data.qpos)) and np.all(np.isfinite(self.mj_data.qvel))
+            np.isfinite(self.mj_data.qpos).all() and np.isfinite(self.mj_data.qvel).all()
         )
         info: dict[str, Any] = {"time": self.time, "diverged": bool(diverged)}
         if diverged:
@@ -175,16 +175,15 @@ class ControlledEnv(gym.Env):
             info["metrics"] = self._scenario_metrics()
         return obs, float(sum(terms.values())), bool(terminated), bool(truncated), info
 
-    _BAD_STATE_WARNINGS = (
-        mujoco.mjtWarning.mjWARN_BADQACC,
-        mujoco.mjtWarning.mjWARN_BADQVEL,
-        mujoco.mjtWarning.mjWARN_BADQPOS,
-    )
+    _BAD_STATE_WARNINGS = np.array([
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    ])
 
     def _bad_state_count(self) -> int:
         """MuJoCo's count of bad-state warnings; it resets the data by itself when one fires."""
-        w = self.mj_data.warning
-        return sum(int(w[i].number) for i in self._BAD_STATE_WARNINGS)
+        return int(self.mj_data.warning.number[self._BAD_STATE_WARNINGS].sum())
 
     def render(self):
         if self.render_mode != "rgb_array":

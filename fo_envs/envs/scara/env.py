@@ -169,6 +169,7 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
         self._de = np.zeros(4)
         self._hde = np.zeros(4)
         self._ref = (self.x_ref, np.zeros(4), np.zeros(4))
+        self._ref_time = 0.0
 
     # ---- scenario hooks -----------------------------------------------------------
     def _scenario_reset(self, options: dict) -> None:
@@ -178,6 +179,7 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
         self.arm.set_payload(payload)
         self.payload = payload
         self.arm.set_joint_state(THETA_REF)
+        self._ref_time = -1.0
         self.controller.reset()
         self.metrics = EpisodeMetrics(self.metrics_dt, ("x", "y", "z"), self.command_names)
 
@@ -186,8 +188,7 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
         theta_dot = self.arm.joint_velocities()
         if self.sensor_noise_std > 0:
             theta = theta + self.np_random.normal(0.0, self.sensor_noise_std, 4)
-        self._ref = self.setpoint(self.time)
-        x_d, v_d, _ = self._ref
+        x_d, v_d, _ = self._reference(self.time)
         jac = self.arm.jacobian(theta)
         self._e = x_d - self.arm.forward_kinematics(theta)
         self._de = v_d - jac @ theta_dot
@@ -204,9 +205,16 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
         ])
         return (raw / self._obs_scale).astype(np.float32)
 
+    def _reference(self, t: float):
+        """Set point at ``t``, evaluated once per instant (the hot path asks several times)."""
+        if t != self._ref_time:
+            self._ref = self.setpoint(t)
+            self._ref_time = t
+        return self._ref
+
     def tracking_error(self, t: float) -> np.ndarray:
         """True translational error x_d(t) - x of point E (m), from MuJoCo's site."""
-        return self.setpoint(t)[0][:3] - self.arm.end_effector()[:3]
+        return self._reference(t)[0][:3] - self.arm.end_effector_position()
 
     def _scenario_record(self, command: np.ndarray, t: float) -> None:
         self.metrics.add(t, self.tracking_error(t), command)

@@ -152,6 +152,10 @@ class ScaraArm:
         xmat = self.data.site_xmat[self._site_e]
         return np.array([pos[0], pos[1], pos[2], np.arctan2(xmat[3], xmat[0])])
 
+    def end_effector_position(self) -> np.ndarray:
+        """[x, y, z] of point E (m) as MuJoCo places it."""
+        return self.data.site_xpos[self._site_e].copy()
+
     def mujoco_jacobian(self) -> np.ndarray:
         """d[x, y, z, theta]/d theta from MuJoCo, through the four-bar's loop-closure."""
         nv = self.model.nv

@@ -88,8 +88,12 @@ class CartesianImpedanceController:
 # ---- the SCARA paper's gains (Section 5) ------------------------------------------
 SCARA_CONTROLLERS = ("kd", "kdhd", "khd")
 
-#: hd_theta as printed (2.4e4 N m s^1/2/rad) turns the compensated rotational
-#: stiffness of eq. 17 negative (500 - 2.49 * 2.4e4 < 0); see docs/scara.md.
+#: The printed k_xyz = 8e5 N/m and hd_theta = 2.4e4 N m s^1/2/rad make the 5 ms loop
+#: unstable (spectral radius 1.19-1.26 for the three controllers, and ~120 for hd_theta)
+#: and cannot give Table 2's errors; 8e4 and 24 (two exponent slips) reproduce Table 2's
+#: relative columns and Figures 6-7. Evidence in docs/scara.md.
+SCARA_K_XYZ_PRINTED = 8e5
+SCARA_K_XYZ_DEFAULT = 8e4
 SCARA_HD_THETA_PRINTED = 2.4e4
 SCARA_HD_THETA_DEFAULT = 24.0
 
@@ -99,7 +103,7 @@ def scara_gains(
     d_xyz: float | None = None,
     hd_xyz: float | None = None,
     hd_theta: float | None = None,
-    k_xyz: float = 8e5,
+    k_xyz: float = SCARA_K_XYZ_DEFAULT,
     k_theta: float = 5e2,
 ) -> ImpedanceGains:
     """Gains of the SCARA paper for ``"kd"``, ``"kdhd"`` or ``"khd"``.
@@ -107,7 +111,8 @@ def scara_gains(
     Defaults (Section 5, Table 2): KD d_xyz = 5000 N s/m, d_theta = 7.5 N m s/rad;
     KDHD d_xyz = 2500, hd_xyz = 23600 N s^1/2/m, d_theta = 3.75, hd_theta as
     ``SCARA_HD_THETA_DEFAULT``; KHD d_xyz = 0, hd_xyz = 47200 (the end of the iso-ICE
-    line, eq. 20) with KDHD's rotational gains. Stiffness 8e5 N/m and 500 N m/rad.
+    line, eq. 20) with KDHD's rotational gains. Stiffness ``SCARA_K_XYZ_DEFAULT`` N/m
+    (printed: 8e5) and 500 N m/rad.
     """
     check_choice("controller", name, SCARA_CONTROLLERS)
     defaults = {
@@ -124,6 +129,9 @@ def scara_gains(
     for label, v in (("d_xyz", d), ("hd_xyz", hd), ("hd_theta", hd_th)):
         if not np.isfinite(v) or v < 0:
             raise ValueError(f"{label} must be finite and >= 0, got {v!r}")
+    for label, v in (("k_xyz", k_xyz), ("k_theta", k_theta)):
+        if not np.isfinite(v) or v <= 0:
+            raise ValueError(f"{label} must be finite and > 0, got {v!r}")
     return ImpedanceGains(
         k=(k_xyz, k_xyz, k_xyz, k_theta),
         d=(d, d, d, d_th),

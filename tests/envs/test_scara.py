@@ -121,9 +121,10 @@ def test_residual_scale_and_torque_limit():
 
 
 def test_diverging_simulation_ends_episode_without_crash():
-    # the backward-difference derivative makes the 5 ms loop unstable (docs/scara.md)
+    # the printed stiffness with a backward-difference derivative makes the 5 ms loop
+    # unstable (docs/scara.md)
     env = gym.make("fo_envs/ScaraTracking-v0", controller="kd", error_derivative="backward",
-                   max_tracking_error=1e9)
+                   k_xyz=8e5, max_tracking_error=1e9)
     env.reset(seed=0)
     for _ in range(3120):
         _, r, term, trunc, info = env.step(np.zeros(4))

@@ -8,6 +8,9 @@ from gymnasium.utils import EzPickle
 from fo_envs.controllers.cartesian import (
     ERROR_DERIVATIVES,
     SCARA_CONTROLLERS,
+    SCARA_HD_THETA_PRINTED,
+    SCARA_K_XYZ_DEFAULT,
+    SCARA_K_XYZ_PRINTED,
     CartesianImpedanceController,
     scara_gains,
 )
@@ -25,6 +28,12 @@ _HE_SCALE = 2e-2  # m s^-1/2
 _THDOT_SCALE = 2.0  # rad/s
 _V_REF = 0.625  # m/s, the set point's peak velocity with the default motion
 _A_REF = 10.4167  # m/s^2, its acceleration
+
+
+#: The gains exactly as printed in the paper: ``gym.make(ID, **SCARA_PRINTED_GAINS)``.
+#: With them the 5 ms loop is unstable for KHD (and for every controller with
+#: ``error_derivative="backward"``); see docs/scara.md.
+SCARA_PRINTED_GAINS = {"k_xyz": SCARA_K_XYZ_PRINTED, "hd_theta": SCARA_HD_THETA_PRINTED}
 
 
 def scara_displacements(d: float) -> list[np.ndarray]:
@@ -86,7 +95,8 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
         d_xyz: float | None = None,
         hd_xyz: float | None = None,
         hd_theta: float | None = None,
-        error_derivative: str = "velocity",
+        k_xyz: float = SCARA_K_XYZ_DEFAULT,
+        error_derivative: str = "backward",
         control_dt: float = 0.005,
         physics_dt: float = 0.001,
         filter_order: int = 10,
@@ -107,7 +117,7 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
         render_mode: str | None = None,
     ):
         EzPickle.__init__(
-            self, controller, action_mode, d_xyz, hd_xyz, hd_theta, error_derivative,
+            self, controller, action_mode, d_xyz, hd_xyz, hd_theta, k_xyz, error_derivative,
             control_dt, physics_dt, filter_order, displacement, t_mov, t_stop,
             accel_fraction, residual_scale, command_scale, effort_scale, effort_weight,
             torque_limit, max_tracking_error, payload_mass, payload_mass_range,
@@ -131,7 +141,7 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
         self.arm = ScaraArm()
         self.mj_model, self.mj_data = self.arm.model, self.arm.data
         self.controller = CartesianImpedanceController(
-            scara_gains(controller, d_xyz, hd_xyz, hd_theta),
+            scara_gains(controller, d_xyz, hd_xyz, hd_theta, k_xyz=k_xyz),
             dt=control_dt, n=filter_order, error_derivative=error_derivative,
         )
         self.x_ref = self.arm.forward_kinematics(THETA_REF)

@@ -12,7 +12,14 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from fo_envs.controllers.cartesian import (
+    SCARA_HD_THETA_PRINTED,
+    SCARA_K_XYZ_DEFAULT,
+    SCARA_K_XYZ_PRINTED,
+    scara_gains,
+)
 from fo_envs.envs.scara.env import ScaraTrackingEnv
+from fo_envs.envs.scara.stability import LOOP_DERIVATIVES, cartesian_mass, spectral_radius
 
 # Table 2 of the paper: errors in mm, torques in N m, ISE in m^2 s. ICE of KD from Section 5.
 PAPER_TABLE_2 = {
@@ -25,6 +32,13 @@ PAPER_TABLE_2 = {
     "KHD": dict(e_x_max=4.882, e_y_max=3.739, e_z_max=2.642, e_x_mean=0.320, e_y_mean=0.318,
                 e_z_mean=0.167, tau_1_max=191.6, tau_2_max=157.2, tau_3_max=167.9, tau_4_max=1.67,
                 ise=2.02e-5, ice=44200.0),
+}
+#: Table 2's printed percentage columns (change vs KD) for the torques. They disagree with
+#: the printed values for tau_2 (94.2 is +4.4 %, not +0.98 %; 157.2 repeats KD's tau_3 and
+#: the +4.31 % implies 94.1), so the plots use the percentages.
+PAPER_TORQUE_PCT = {
+    "KDHD": dict(tau_1_max=-0.71, tau_2_max=0.98, tau_3_max=4.17, tau_4_max=-5.79),
+    "KHD": dict(tau_1_max=10.9, tau_2_max=4.31, tau_3_max=6.47, tau_4_max=0.0),
 }
 #: the three cases of Table 2 (controller name, d_xyz, hd_xyz)
 CASES = {"KD": ("kd", 5000.0, 0.0), "KDHD": ("kdhd", 2500.0, 23600.0), "KHD": ("khd", 0.0, 47200.0)}
@@ -55,16 +69,30 @@ def run_case(controller: str, d_xyz: float, hd_xyz: float, **env_kwargs) -> dict
     return m
 
 
+def _pct(a: float, b: float) -> float:
+    return 100.0 * (a - b) / b if b != 0 else float("nan")
+
+
 def table_2(**env_kwargs) -> list[dict]:
+    """Table 2's rows: the paper's value, ours and the difference; and, as the paper's own
+    percentage columns do, each controller's change with respect to KD (paper vs ours)."""
     rows = []
+    ours_by_case: dict[str, dict[str, float]] = {}
     for case, (ctrl, d, hd) in CASES.items():
         m = run_case(ctrl, d, hd, **env_kwargs)
+        ours_by_case[case] = {}
         for q in _ORDER:
             key, unit, factor = QUANTITIES[q]
             ours = float("nan") if m["diverged"] else m[key] * factor
+            if unit == "N m" and abs(ours) < 1e-9:
+                ours = 0.0  # zero to round-off (tau_4: the rotation is decoupled, docs/scara.md)
+            ours_by_case[case][q] = ours
             paper = PAPER_TABLE_2[case][q]
-            rows.append(dict(case=case, quantity=q, unit=unit, paper=paper, ours=ours,
-                             diff_pct=100.0 * (ours - paper) / paper, diverged=m["diverged"]))
+            rows.append(dict(
+                case=case, quantity=q, unit=unit, paper=paper, ours=ours, diff_pct=_pct(ours, paper),
+                paper_vs_kd_pct=_pct(paper, PAPER_TABLE_2["KD"][q]),
+                ours_vs_kd_pct=_pct(ours, ours_by_case["KD"][q]), diverged=m["diverged"],
+            ))
     return rows
 
 
@@ -103,12 +131,46 @@ def iso_ice_line(d_values, hd_values, ice, ice_target):
     return pts, (float(a), float(b))
 
 
-def _print_table(rows):
-    print("Table 2 (paper vs ours; errors in mm, torques in N m, ISE in m^2 s, ICE in N^2 m^2 s)")
-    print(f"{'case':6s} {'quantity':10s} {'unit':10s} {'paper':>11s} {'ours':>11s} {'diff %':>8s}")
+def stability_table() -> list[dict]:
+    """Spectral radius of the linearized 5 ms loop for the printed and the default gains."""
+    lam = cartesian_mass()
+    readings = [
+        ("printed: k_xyz = 8e5", dict(k_xyz=SCARA_K_XYZ_PRINTED)),
+        ("printed: k_xyz = 8e5, hd_theta = 2.4e4", dict(k_xyz=SCARA_K_XYZ_PRINTED,
+                                                       hd_theta=SCARA_HD_THETA_PRINTED)),
+        ("default: k_xyz = 8e4", dict(k_xyz=SCARA_K_XYZ_DEFAULT)),
+    ]
+    rows = []
+    for label, kw in readings:
+        for case, (ctrl, d, hd) in CASES.items():
+            if ctrl == "kd" and "hd_theta" in kw:
+                continue
+            g = scara_gains(ctrl, d, hd, **kw)
+            rows.append(dict(gains=label, case=case, **{
+                f"rho_{m}": spectral_radius(g, m, lam=lam) for m in LOOP_DERIVATIVES}))
+    return rows
+
+
+def _print_stability(rows):
+    print("\nSpectral radius of the sampled loop at theta_ref (Ts = 5 ms, n = 10; > 1 is unstable)")
+    print(f"{'gains':40s} {'case':5s} " + " ".join(f"{m:>10s}" for m in LOOP_DERIVATIVES))
     for r in rows:
-        print(f"{r['case']:6s} {r['quantity']:10s} {r['unit']:10s} {r['paper']:11.4g} "
-              f"{r['ours']:11.4g} {r['diff_pct']:8.1f}" + ("  (diverged)" if r["diverged"] else ""))
+        print(f"{r['gains']:40s} {r['case']:5s} "
+              + " ".join(f"{r['rho_' + m]:10.3f}" for m in LOOP_DERIVATIVES))
+    print("(backward: the env's default derivative; velocity: error_derivative='velocity';"
+          " continuous: K, D in continuous time, for comparison)")
+
+
+def _print_table(rows):
+    print("Table 2, paper beside ours (errors in mm, torques in N m, ISE in m^2 s, ICE in N^2 m^2 s;")
+    print("ICE is not in Table 2: the paper puts all three on KD's 44,200 by construction)")
+    print(f"{'case':6s} {'quantity':10s} {'unit':10s} {'paper':>10s} {'ours':>10s} {'diff %':>8s}"
+          f" | {'vs KD %: paper':>14s} {'ours':>7s}")
+    for r in rows:
+        rel = "" if r["case"] == "KD" else f"{r['paper_vs_kd_pct']:14.1f} {r['ours_vs_kd_pct']:7.1f}"
+        print(f"{r['case']:6s} {r['quantity']:10s} {r['unit']:10s} {r['paper']:10.4g} "
+              f"{r['ours']:10.4g} {r['diff_pct']:8.1f} | {rel:>22s}"
+              + ("  (diverged)" if r["diverged"] else ""))
 
 
 def _plot_maps(path, d_values, hd_values, ice, ise, ice_target, line):
@@ -142,24 +204,28 @@ def _plot_line(path, d_line, hd_line, ise_line, tau_pct):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    paper = PAPER_TABLE_2
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     ax = axes[0]
-    ax.plot(d_line, np.array(ise_line) * 1e5, "b.-", label="ISE, ours")
-    ax.plot([5000, 0], [2.41, 2.02], "bx--", label="ISE, paper (KD, KHD)")
+    ax.plot(d_line, 100 * np.array(ise_line) / ise_line[0], "b.-", label="ISE, ours")
+    ax.plot([5000, 2500, 0], [100 * paper[c]["ise"] / paper["KD"]["ise"] for c in CASES], "bx--",
+            label="ISE, paper (Table 2)")
     ax.set_xlabel("$d_{xyz}$ (N s/m)")
-    ax.set_ylabel("ISE ($10^{-5}$ m$^2$s)")
+    ax.set_ylabel("ISE (% of KD)")
     ax2 = ax.twinx()
-    ax2.plot(d_line, hd_line, "C1-", label="$hd_{xyz}$ on the iso-ICE line")
-    ax2.set_ylabel("$hd_{xyz}$ (N s$^{1/2}$/m)")
-    ax.legend(loc="upper left", fontsize=8)
+    ax2.plot(d_line, hd_line, "C1-", label="$hd_{xyz}$ on our iso-ICE line")
+    ax2.set_ylabel("$hd_{xyz}$ (N s$^{1/2}$/m)", color="C1")
+    ax.legend(loc="lower left", fontsize=8)
     ax.invert_xaxis()
     ax = axes[1]
-    for i in range(4):
-        ax.plot(d_line, tau_pct[:, i], ".-", label=f"$\\tau_{i + 1}$")
+    for i in range(3):  # tau_4 is zero in our model (decoupled rotation), see docs/scara.md
+        ax.plot(d_line, tau_pct[:, i], ".-", color=f"C{i}", label=f"$\\tau_{i + 1}$, ours")
+        pct = [100.0] + [100.0 + PAPER_TORQUE_PCT[c][f"tau_{i + 1}_max"] for c in ("KDHD", "KHD")]
+        ax.plot([5000, 2500, 0], pct, "x--", color=f"C{i}", label=f"$\\tau_{i + 1}$, paper (printed %)")
     ax.set_xlabel("$d_{xyz}$ (N s/m)")
     ax.set_ylabel("max |torque| (% of KD)")
     ax.invert_xaxis()
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -169,9 +235,11 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
         **env_kwargs) -> dict:
     """Table 2 beside the paper's; unless ``quick``, also Figures 6-7 (PNG in ``out_dir``)."""
     rows = table_2(**env_kwargs)
-    result: dict = {"scenario": "scara", "rows": rows}
+    stab = stability_table()
+    result: dict = {"scenario": "scara", "rows": rows, "stability": stab}
     if not as_json:
         _print_table(rows)
+        _print_stability(stab)
     if not quick:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -183,14 +251,15 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
         _plot_maps(out / "scara_fig6_ice_ise_maps.png", d_values, hd_values, ice, ise, kd["ice"], line)
         # Figure 7: along our fitted iso-ICE line (the paper's eq. 20 if ours cannot be fitted)
         a, b = line if line is not None else (47200.0, -9.44)
-        d_line = np.linspace(5000, 0, 6)
+        d_line = np.array([5000.0, 4000.0, 3000.0, 2500.0, 2000.0, 1000.0, 0.0])
         hd_line = np.maximum(a + b * d_line, 0.0)
         along = [run_case(_kd_map_controller(hd), d, hd, **env_kwargs) for d, hd in
                  tqdm(list(zip(d_line, hd_line, strict=True)), desc="Figure 7 line", disable=as_json)]
         ise_line = [np.nan if m["diverged"] else m["ise"] for m in along]
         ice_line = [np.nan if m["diverged"] else m["ice"] for m in along]
-        tau_pct = np.array([[np.nan if m["diverged"] else 100 * m[f"tau_{i}_max"] / kd[f"tau_{i}_max"]
-                             if kd[f"tau_{i}_max"] > 0 else np.nan for i in range(1, 5)] for m in along])
+        tau_pct = np.array([[np.nan if m["diverged"] or kd[f"tau_{i}_max"] < 1e-9
+                             else 100 * m[f"tau_{i}_max"] / kd[f"tau_{i}_max"] for i in range(1, 5)]
+                            for m in along])
         _plot_line(out / "scara_fig7_iso_ice_line.png", d_line, hd_line, ise_line, tau_pct)
         result["maps"] = {"d_xyz": d_values.tolist(), "hd_xyz": hd_values.tolist(),
                           "ice": ice.tolist(), "ise": ise.tolist(), "ice_kd": kd["ice"]}
@@ -202,7 +271,10 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
             fit = "could not be fitted" if line is None else f"hd = {line[0]:.0f} {line[1]:+.2f} d"
             print(f"\nICE of KD (d = 5000): ours {kd['ice']:.0f}, paper 44200 N^2 m^2 s")
             print(f"iso-ICE line: ours {fit}; paper hd = 47200 - 9.44 d (eq. 20)")
-            print("ISE along the line (d from 5000 to 0): ours "
-                  + ", ".join(f"{v:.3g}" for v in ise_line) + "; paper 2.41e-05 -> 2.02e-05")
+            print("along our iso-ICE line, d = " + ", ".join(f"{d:.0f}" for d in d_line))
+            print("  ISE (% of KD): ours " + ", ".join(f"{100 * v / ise_line[0]:.1f}" for v in ise_line)
+                  + "; paper 100 (d = 5000), 91.3 (2500), 83.8 (0)")
+            print("  ICE (% of KD): ours " + ", ".join(f"{100 * v / ice_line[0]:.1f}" for v in ice_line)
+                  + "; paper 100 along the whole line")
             print(f"plots: {out / 'scara_fig6_ice_ise_maps.png'}, {out / 'scara_fig7_iso_ice_line.png'}")
     return result

@@ -85,7 +85,9 @@ def test_compensated_stiffness_eq17():
     assert compensated_stiffness(k, hd, 0.5, n, dt) * 1e-3 + hd * hde == pytest.approx(k * 1e-3)
 
 
-@pytest.mark.parametrize("bad", [dict(alpha=float("nan"), n=3), dict(alpha=0.5, n=-1), dict(alpha=0.5, n=2.5)])
+@pytest.mark.parametrize(
+    "bad", [dict(alpha=float("nan"), n=3), dict(alpha=0.5, n=-1), dict(alpha=0.5, n=2.5)]
+)
 def test_bad_weights_input(bad):
     with pytest.raises(ValueError):
         gl_weights(**bad)

@@ -57,7 +57,6 @@ class CartesianImpedanceController:
         self.k = compensated_stiffness(k, hd, 0.5, n, dt) if gains.compensate else k
         self.d = d
         self.hd = hd
-        self._use_hd = bool(np.any(hd != 0.0))
         self._half = FractionalDerivative(0.5, n, dt, channels=k.size)
         self._e_prev = np.zeros(k.size)
         self.last_half_derivative = np.zeros(k.size)  # e^(1/2) at the latest sample
@@ -74,11 +73,9 @@ class CartesianImpedanceController:
         if self.error_derivative == "backward" or e_dot is None:
             e_dot = (e - self._e_prev) / self.dt
         self._e_prev = np.array(e, dtype=float)
-        f = self.k * e + self.d * e_dot
-        if self._use_hd:
-            self.last_half_derivative = self._half.update(e)
-            f += self.hd * self.last_half_derivative
-        return f
+        # the half derivative is kept up to date even when HD = 0: it is observed by policies
+        self.last_half_derivative = self._half.update(e)
+        return self.k * e + self.d * e_dot + self.hd * self.last_half_derivative
 
     def command(self, e, e_dot, jacobian: np.ndarray, tau_gravity: np.ndarray) -> np.ndarray:
         """Joint torques tau = J^T F + tau_g."""

@@ -66,7 +66,7 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
     | i | name | meaning | unit / scale |
     |---|---|---|---|
     | 0-3 | e_x, e_y, e_z, e_theta | x_d - x(theta) | / 5 mm, 5 mm, 5 mm, 0.01 rad |
-    | 4-7 | de_* | first derivative of the error | / 0.1 m/s (0.1 rad/s) |
+    | 4-7 | de_* | first derivative of the error, xdot_d - J thetadot | / 0.1 m/s (0.1 rad/s) |
     | 8-11 | hde_* | half derivative of the error (GL, n = 10) | / 0.02 m s^-1/2 |
     | 12-15 | theta_1..4 | joint angles minus theta_ref | rad |
     | 16-19 | dtheta_1..4 | joint velocities | / 2 rad/s |

@@ -10,7 +10,9 @@ fo-envs list
 for policy in kd kdhd khd; do
   fo-envs eval fo_envs/ScaraTracking-v0 --policy "$policy" --episodes 3 --out "$OUT"
 done
-for model in results/agents/*/*.zip; do
-  [ -e "$model" ] && fo-envs eval fo_envs/ScaraTracking-v0 --policy "$model" --episodes 3 --out "$OUT"
+# every published agent: a model beside its JSON sidecar (which records its env and command)
+for sidecar in results/agents/*/*.json; do
+  [ -e "$sidecar" ] || continue
+  fo-envs eval fo_envs/ScaraTracking-v0 --policy "${sidecar%.json}.zip" --episodes 3 --out "$OUT"
 done
 fo-envs leaderboard "$OUT" --plot

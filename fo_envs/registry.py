@@ -30,6 +30,15 @@ ENVS: dict[str, EnvSpec] = {
             paper="scara-rrfbr-kdhd-cartesian-control (Bruzzone & Nodehi 2022)",
             scenario="scara",
         ),
+        EnvSpec(
+            env_id="fo_envs/InertialAxis-v0",
+            entry_point="fo_envs.envs.inertial_axis.env:InertialAxisEnv",
+            max_episode_steps=200,  # 1 s at T = 5 ms
+            controllers=("pd", "pdd"),
+            default_controller="pdd",
+            paper="scara-rrpr-pdd-half-position-control (Bruzzone & Bozzini), Section 2",
+            scenario="inertial_axis",
+        ),
     ]
 }
 

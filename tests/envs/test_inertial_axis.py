@@ -1,0 +1,131 @@
+"""InertialAxis-v0: MuJoCo against the closed-form loop, zero residual, metrics, bad input."""
+
+import pickle
+
+import numpy as np
+import pytest
+
+from fo_envs.controllers.pdd import TABLE_I, PDDController, step_response
+from fo_envs.envs.inertial_axis.env import InertialAxisEnv
+from fo_envs.envs.inertial_axis.model import InertialAxis
+
+
+def _episode(env, action_fn=lambda env: np.zeros(1), seed=0):
+    env.reset(seed=seed)
+    theta, tau = [env.axis.angle()], []
+    while True:
+        _, _, term, trunc, info = env.step(action_fn(env))
+        theta.append(env.axis.angle())
+        tau.append(env.applied_command[0])
+        if term or trunc:
+            return np.array(theta), np.array(tau), info
+
+
+@pytest.mark.parametrize("kwargs", [
+    dict(controller="pd"),
+    dict(controller="pdd", gain_set=4),
+    dict(controller="pdd", gain_set=2, inertia=0.3, wn=7.0, step=-0.4, control_dt=0.01,
+         physics_dt=0.001, alpha_max=20.0),
+])
+def test_mujoco_agrees_with_the_closed_form_loop(kwargs):
+    env = InertialAxisEnv(**kwargs)
+    theta, tau, _ = _episode(env)
+    sigma = env.alpha_max / (env.wn**2 * abs(env.step_amplitude))
+    r = step_response(env.xi, env.gamma, env.wn * env.control_dt, sigma, duration=env.duration * env.wn)
+    k = theta.size
+    np.testing.assert_allclose(theta, env.step_amplitude * r.theta_samples[:k, 0], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(tau, np.sign(env.step_amplitude) * env.inertia * env.wn**2
+                               * abs(env.step_amplitude) * r.tau[: k - 1, 0], rtol=1e-9, atol=1e-9)
+
+
+def test_mujoco_plant_is_one_over_j_s2():
+    axis = InertialAxis(inertia=0.25)
+    axis.data.ctrl[:] = 0.5
+    axis.set_state(0.0, 0.0)
+    assert axis.acceleration() == pytest.approx(2.0)
+
+
+def test_zero_residual_is_the_classical_controller():
+    env = InertialAxisEnv(controller="pdd", gain_set=3)
+    theta, tau, _ = _episode(env)
+    ctrl = PDDController.from_gains(env.gains, dt=env.control_dt, tau_max=env.tau_max)
+    # replay the classical law on the env's own angles
+    expect = [ctrl.command(np.array([env.step_amplitude - th]))[0] for th in theta[:-1]]
+    np.testing.assert_allclose(tau, expect, rtol=0, atol=1e-12)
+    # direct mode with the classical command as the action gives the same episode
+    direct = InertialAxisEnv(controller="pdd", gain_set=3, action_mode="direct")
+    theta_d, _, _ = _episode(direct, lambda e: e.classical_command / e.command_scale)
+    np.testing.assert_allclose(theta_d, theta, rtol=0, atol=1e-12)
+
+
+def test_residual_is_added_and_saturated():
+    env = InertialAxisEnv(controller="pd")
+    env.reset(seed=0)
+    u_c = env.classical_command.copy()
+    assert abs(u_c[0]) == pytest.approx(env.tau_max)  # the derivative kick saturates
+    np.testing.assert_allclose(env.command_from_action(np.array([-1.0])), u_c - 0.1 * env.tau_max)
+    np.testing.assert_allclose(env.command_from_action(np.array([1.0])), u_c)  # clipped at tau_max
+
+
+def test_metrics_and_table_i_gains():
+    env = InertialAxisEnv(controller="pd")
+    _, _, info = _episode(env)
+    m = info["metrics"]
+    for key in ("ise", "ice", "iae", "e_max", "effort_max", "settling_time", "overshoot",
+                "overshoot_pct", "saturation_time"):
+        assert np.isfinite(m[key]), key
+    assert m["e_max"] == pytest.approx(1.25)
+    assert m["effort_max"] == pytest.approx(env.tau_max)
+    assert m["overshoot"] == 0.0
+    assert 0.5 < m["settling_time"] < 0.7
+    assert (env.xi, env.gamma) == TABLE_I[0]
+    pdd = InertialAxisEnv(controller="pdd", gain_set=4)
+    _, _, info4 = _episode(pdd)
+    assert info4["metrics"]["settling_time"] < 0.7 * m["settling_time"]
+    assert info4["metrics"]["effort_max"] == pytest.approx(env.tau_max)  # same maximum torque
+
+
+def test_step_range_is_seeded():
+    env = InertialAxisEnv(step_range=(0.5, 2.0))
+    env.reset(seed=3)
+    a = env.theta_r
+    env.reset(seed=3)
+    assert env.theta_r == a and 0.5 <= a <= 2.0
+    env.reset(seed=4)
+    assert env.theta_r != a
+
+
+def test_pickles_with_keywords():
+    env = InertialAxisEnv(controller="pdd", gain_set=2, step=0.7)
+    clone = pickle.loads(pickle.dumps(env))
+    assert (clone.gain_set, clone.step_amplitude) == (2, 0.7)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(controller="pid"), "valid: 'pd', 'pdd'"),
+    (dict(gain_set=7), "valid: 0, 1, 2, 3, 4"),
+    (dict(controller="pd", gain_set=3), "PD is gain set 0"),
+    (dict(controller="pdd", gain_set=0), "gain set 0 is the PD"),
+    (dict(controller="pd", gamma=1.0), "gamma = 0"),
+    (dict(step=0.0), "step"),
+    (dict(step=np.nan), "step"),
+    (dict(step_range=(-1.0, 1.0)), "step_range"),
+    (dict(inertia=-1.0), "inertia"),
+    (dict(wn=0.0), "wn"),
+    (dict(alpha_max=np.inf), "alpha_max"),
+    (dict(xi=-0.5), "xi"),
+    (dict(control_dt=0.005, physics_dt=0.003), "multiple"),
+    (dict(action_mode="sideways"), "action_mode"),
+])
+def test_bad_input(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        InertialAxisEnv(**kwargs)
+
+
+def test_bad_action():
+    env = InertialAxisEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.nan]))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(2))

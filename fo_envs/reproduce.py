@@ -9,7 +9,10 @@ from pathlib import Path
 from fo_envs.core.validation import check_choice
 
 #: scenario name -> module with ``run(as_json, out_dir, quick) -> dict``
-SCENARIOS = {"scara": "fo_envs.envs.scara.reproduce"}
+SCENARIOS = {
+    "scara": "fo_envs.envs.scara.reproduce",
+    "inertial_axis": "fo_envs.envs.inertial_axis.reproduce",
+}
 
 
 def run(scenario: str, as_json: bool = False, out_dir: str | Path = "runs/reproduce",

@@ -129,3 +129,19 @@ def test_bad_action():
         env.step(np.array([np.nan]))
     with pytest.raises(ValueError, match="shape"):
         env.step(np.zeros(2))
+
+
+def test_reproduction_schema_and_claims(tmp_path, capsys):
+    from fo_envs.reproduce import run
+
+    result = run("inertial_axis", as_json=True, out_dir=tmp_path, quick=True)
+    assert result["scenario"] == "inertial_axis"
+    for r in result["rows"]:
+        assert {"case", "quantity", "unit", "paper", "ours", "diff_pct"} <= set(r)
+    xi = [r for r in result["rows"] if r["quantity"] == "xi"]
+    assert len(xi) == 5 and all(abs(r["diff_pct"]) < 3.0 for r in xi)
+    change = {r["quantity"]: r["ours"] for r in result["rows"] if r["case"] == "set 4 vs set 0"}
+    assert -45 < change["settling_time change (printed xi)"] < -33
+    assert -45 < change["settling_time change (tuned xi)"] < -33
+    assert (tmp_path / "inertial_axis_step_responses.png").exists()
+    assert '"scenario": "inertial_axis"' in capsys.readouterr().out

@@ -4,6 +4,10 @@
     KDHD  tau = J^T ((K - W(n)/Ts^1/2 HD) e + D e^(1) + HD e^(1/2)) + tau_g  (eqs. 14, 17)
     KHD   KDHD with D = 0 on the translational coordinates
 
+For a parallel robot (3-PUU paper eqs. 6, 10, 24) pass ``jacobian = J_p^-1`` to
+``command``: J_p^-T = (J_p^-1)^T. Gains may be given in a principal frame P and rotated
+into the world frame W, K = R^T K^P R with R = R_W^P (3-PUU eqs. 8, 9, 11).
+
 with e = x_d - x(theta) in external coordinates. The half-derivative is the
 finite-memory Grünwald–Letnikov filter of ``fo_envs.core.fractional`` (eqs. 15-16).
 The controller is pure: it receives the error, its derivative, the Jacobian and
@@ -24,12 +28,29 @@ ERROR_DERIVATIVES = ("velocity", "backward")
 
 @dataclass(frozen=True)
 class ImpedanceGains:
-    """Diagonal stiffness, damping and half-derivative damping in external coordinates."""
+    """Stiffness, damping and half-derivative damping in external coordinates.
+
+    ``k``, ``d``, ``hd`` are the diagonals in the principal frame P. With ``rotation``
+    None, P is the world frame and the gains act element-wise. Otherwise ``rotation``
+    is R_W^P (rows: P's axes in W), and K = R^T diag(k) R, D and HD likewise
+    (3-PUU eqs. 8, 9, 11); then the compensation is the matrix K - W/Ts^1/2 HD (eq. 24).
+    """
 
     k: tuple[float, ...]  # K diagonal (N/m for translations, N m/rad for rotations)
     d: tuple[float, ...]  # D diagonal (N s/m, N m s/rad)
     hd: tuple[float, ...]  # HD diagonal (N s^1/2/m, N m s^1/2/rad)
     compensate: bool = True  # apply eq. 17's stiffness compensation when HD != 0
+    rotation: tuple[tuple[float, ...], ...] | None = None  # R_W^P, or None (P = W)
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(K, D, HD) as full matrices in the world frame (eqs. 8, 9, 11)."""
+        k, d, hd = (np.diag(np.asarray(v, dtype=float)) for v in (self.k, self.d, self.hd))
+        if self.rotation is None:
+            return k, d, hd
+        r = np.asarray(self.rotation, dtype=float)
+        if r.shape != k.shape or not np.allclose(r @ r.T, np.eye(len(k)), atol=1e-9):
+            raise ValueError(f"rotation must be a {k.shape} rotation matrix, got {r.tolist()}")
+        return r.T @ k @ r, r.T @ d @ r, r.T @ hd @ r
 
 
 class CartesianImpedanceController:
@@ -54,19 +75,24 @@ class CartesianImpedanceController:
         self.dt = float(dt)
         self.n = int(n)
         self.error_derivative = error_derivative
+        if gains.rotation is not None:  # full matrices in the world frame
+            k, d, hd = gains.matrices()
         self.k = compensated_stiffness(k, hd, 0.5, n, dt) if gains.compensate else k
         self.d = d
         self.hd = hd
-        self._half = FractionalDerivative(0.5, n, dt, channels=k.size)
-        self._e_prev = np.zeros(k.size)
-        self.last_half_derivative = np.zeros(k.size)  # e^(1/2) at the latest sample
+        self.full_matrices = gains.rotation is not None
+        m = len(gains.k)
+        self.channels = m
+        self._half = FractionalDerivative(0.5, n, dt, channels=m)
+        self._e_prev = np.zeros(m)
+        self.last_half_derivative = np.zeros(m)  # e^(1/2) at the latest sample
 
     def reset(self, e0=None) -> None:
         """Forget the past; samples before t = 0 are ``e0`` (zero by default)."""
-        e0 = np.zeros(self.k.size) if e0 is None else np.asarray(e0, dtype=float)
+        e0 = np.zeros(self.channels) if e0 is None else np.asarray(e0, dtype=float)
         self._half.reset(e0)
         self._e_prev = e0.copy()
-        self.last_half_derivative = np.zeros(self.k.size)
+        self.last_half_derivative = np.zeros(self.channels)
 
     def wrench(self, e: np.ndarray, e_dot: np.ndarray | None = None) -> np.ndarray:
         """Generalized force in external coordinates for error ``e`` at this sample."""
@@ -75,6 +101,8 @@ class CartesianImpedanceController:
         self._e_prev = np.array(e, dtype=float)
         # the half derivative is kept up to date even when HD = 0: it is observed by policies
         self.last_half_derivative = self._half.update(e)
+        if self.full_matrices:
+            return self.k @ e + self.d @ e_dot + self.hd @ self.last_half_derivative
         return self.k * e + self.d * e_dot + self.hd * self.last_half_derivative
 
     def command(self, e, e_dot, jacobian: np.ndarray, tau_gravity: np.ndarray) -> np.ndarray:
@@ -135,3 +163,58 @@ def scara_gains(
         hd=(hd, hd, hd, hd_th),
         compensate=name != "kd",
     )
+
+
+# ---- the 3-PUU paper's gains (Section 5, Tables 2-3, eqs. 15-22, 25) ---------------
+PUU_CONTROLLERS = ("kd", "kdhd", "kdhdc")
+
+#: Table 2: comparison -> (zeta_KD, zeta_KDHD, psi_KDHD)
+PUU_COMPARISONS = {"I": (0.8, 0.46, 0.7990), "II": (1.0, 0.45, 1.4266), "III": (1.2, 0.48, 2.1510)}
+
+
+def nondimensional_damping(k, m: float, zeta: float, psi: float = 0.0):
+    """d = 2 zeta sqrt(k m) (eqs. 17, 21) and hd = psi k^3/4 m^1/4 (eq. 22).
+
+    Eq. 22 is printed as hd = psi^3/4 m^1/4, which is not in N s^1/2/m. Scaling time by
+    sqrt(m/k) in m s^2 + hd s^1/2 + d s + k makes psi = hd / (k^3/4 m^1/4) the
+    nondimensional half-derivative gain, as zeta is for d (docs/puu.md).
+    """
+    k = np.asarray(k, dtype=float)
+    return 2.0 * zeta * np.sqrt(k * m), psi * k**0.75 * m**0.25
+
+
+def puu_gains(
+    name: str,
+    comparison: str = "I",
+    k=(1e3, 1e3, 1e3),
+    m: float = 5.0,
+    rotation=None,
+) -> ImpedanceGains:
+    """Gains of the 3-PUU paper for ``"kd"``, ``"kdhd"`` or ``"kdhdc"``.
+
+    ``k``: the stiffness diagonal in the principal frame (N/m); damping from Table 2's
+    (zeta, psi) of ``comparison`` per axis with the platform mass ``m`` (eqs. 17, 21,
+    22); ``rotation``: R_W^P (eq. 25 for case C) or None. KD has no half-derivative
+    term; KDHD is eq. 10 (uncompensated), KDHDc eq. 24.
+    """
+    check_choice("controller", name, PUU_CONTROLLERS)
+    check_choice("comparison", comparison, tuple(PUU_COMPARISONS))
+    k = np.broadcast_to(np.asarray(k, dtype=float), (3,))
+    if not np.all(np.isfinite(k)) or np.any(k <= 0):
+        raise ValueError(f"stiffness k must be finite and > 0 N/m on each axis, got {k.tolist()}")
+    if not np.isfinite(m) or m <= 0:
+        raise ValueError(f"mass m must be finite and > 0 kg, got {m!r}")
+    zeta_kd, zeta_kdhd, psi = PUU_COMPARISONS[comparison]
+    if name == "kd":
+        d, hd = nondimensional_damping(k, m, zeta_kd)
+        hd = np.zeros(3)
+    else:
+        d, hd = nondimensional_damping(k, m, zeta_kdhd, psi)
+    rot = None if rotation is None else tuple(map(tuple, np.asarray(rotation, dtype=float)))
+    return ImpedanceGains(k=tuple(k), d=tuple(d), hd=tuple(hd), compensate=name == "kdhdc", rotation=rot)
+
+
+def rotation_z(angle_rad: float) -> np.ndarray:
+    """R_W^P for a principal frame rotated by ``angle`` about z (eq. 25 at 45 deg)."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])

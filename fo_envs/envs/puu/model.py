@@ -9,9 +9,10 @@ its centre is B_i + q_i e. The lower universal joint C_i is shifted by d towards
 axis: C_i = B_i + q_i e - d u_i. The upper one is A_i = p + r u_i on the platform, whose
 centre is p = [x, y, z]. Each leg has length l, so with rho = R - d - r
 
-    |p_xy - rho u_i|^2 + (z - q_i)^2 = l^2,     q_i = z - s_i,  s_i = sqrt(l^2 - h_i^2)
+    |p_xy - rho u_i|^2 + (z - q_i)^2 = l^2,     q_i = z - s_i,  s_i = -+sqrt(l^2 - h_i^2)
 
-(the sliders below the platform). Differentiating gives qdot = J_p pdot (eq. 7) with
+with s_i < 0 when the sliders are above the platform (our default, which Table 3
+selects; ``sliders_above=False`` puts them below). Differentiating gives qdot = J_p pdot (eq. 7) with
 row i of J_p = [(x - rho u_ix)/s_i, (y - rho u_iy)/s_i, 1].
 
 The MuJoCo model is a real closed chain. Each leg hangs from its slider by two hinges
@@ -31,7 +32,7 @@ import mujoco
 import numpy as np
 
 XML_PATH = Path(__file__).with_name("puu.xml")
-LEG_MODELS = ("rod", "lumped")
+LEG_MODELS = ("rod", "point", "lumped", "massless")
 
 
 @dataclass(frozen=True)
@@ -47,9 +48,15 @@ class PuuParams:
     m_s: float = 1.5  # m_s, one slider incl. one universal joint (kg)
     g: float = 9.81  # gravity (m/s^2)
     #: angles of B_1, B_2, B_3 around the base (deg); our choice, see docs/puu.md
-    b_angles_deg: tuple[float, float, float] = (-90.0, 30.0, 150.0)
+    b_angles_deg: tuple[float, float, float] = (240.0, 120.0, 0.0)
+    #: True: the sliders are above the platform (the legs hang down to it); False: below.
+    #: Our choice with the labelling above and point-mass legs: Table 3 (docs/puu.md)
+    sliders_above: bool = True
     z_home: float = 0.6  # platform height at the reference pose (m); does not enter the dynamics
-    leg_model: str = "rod"  # "rod": uniform 1 kg bar; "lumped": half the mass at each end
+    #: "rod": uniform 1 kg bar; "lumped": half its mass moved to the slider, half to the
+    #: platform; "point": a point mass at the leg's midpoint (no rotational inertia);
+    #: "massless": legs without mass (a study variant, not Table 1)
+    leg_model: str = "point"
     leg_radius: float = 0.01  # m, for the rod's inertia
     cross_mass: float = 0.05  # kg of the platform's mass put in each welded cross (legs 2, 3)
     cross_inertia: float = 0.01  # kg m^2 (welded to the non-rotating platform: no dynamic effect)
@@ -84,11 +91,11 @@ def build_xml(params: PuuParams | None = None, physics_dt: float = 0.0005) -> st
     if p.leg_model not in LEG_MODELS:
         raise ValueError(f"unknown leg_model {p.leg_model!r}; valid: {LEG_MODELS}")
     u = p.u
-    s0 = np.sqrt(p.l**2 - p.rho**2)
+    s0 = np.sqrt(p.l**2 - p.rho**2) * (-1.0 if p.sliders_above else 1.0)
     q0 = p.z_home - s0
     ez = np.array([0.0, 0.0, 1.0])
     lumped = p.leg_model == "lumped"
-    m_leg = 1e-4 if lumped else p.m_l
+    m_leg = p.m_l if p.leg_model in ("rod", "point") else 1e-3
     m_slider = p.m_s + (p.m_l / 2 if lumped else 0.0)
     m_plat_total = p.m_mp + (3 * p.m_l / 2 if lumped else 0.0)
     m_cross = p.cross_mass
@@ -125,6 +132,8 @@ def build_xml(params: PuuParams | None = None, physics_dt: float = 0.0005) -> st
         nl = leg / np.linalg.norm(leg)
         i_t = m_leg * (3 * p.leg_radius**2 + p.l**2) / 12.0
         i_a = m_leg * p.leg_radius**2 / 2.0
+        if p.leg_model == "point":
+            i_t = i_a = 1e-6
         inertia = i_t * (np.eye(3) - np.outer(nl, nl)) + i_a * np.outer(nl, nl)
         full = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
         lines += [
@@ -188,13 +197,12 @@ class PuuRobot:
 
     def __init__(self, params: PuuParams | None = None, physics_dt: float = 0.0005):
         self.params = params or PuuParams()
-        if self.params == PuuParams() and physics_dt == 0.0005:
-            self.model = mujoco.MjModel.from_xml_path(str(XML_PATH))
-        else:
-            self.model = mujoco.MjModel.from_xml_string(build_xml(self.params, physics_dt))
+        # built from the parameters (puu.xml is the default model, written by ``write_xml``)
+        self.model = mujoco.MjModel.from_xml_string(build_xml(self.params, physics_dt))
         self.data = mujoco.MjData(self.model)
         p = self.params
-        self.q_home = p.z_home - np.sqrt(p.l**2 - p.rho**2)
+        self._sign = -1.0 if p.sliders_above else 1.0
+        self.q_home = p.z_home - self._sign * np.sqrt(p.l**2 - p.rho**2)
         self.x_home = np.array([0.0, 0.0, p.z_home])
         jid = lambda n: mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, n)  # noqa: E731
         self._qadr = np.array([self.model.jnt_qposadr[jid(n)] for n in ACTUATED_JOINTS])
@@ -210,10 +218,10 @@ class PuuRobot:
         h2 = ((x[:2] - self._c) ** 2).sum(axis=1)
         if np.any(h2 >= self.params.l**2):
             raise ValueError(f"platform position {x.tolist()} m is out of reach (a leg would be horizontal)")
-        return np.sqrt(self.params.l**2 - h2)
+        return self._sign * np.sqrt(self.params.l**2 - h2)
 
     def inverse_kinematics(self, x) -> np.ndarray:
-        """q for platform position x (sliders below the platform)."""
+        """q for platform position x."""
         return float(x[2]) - self._s(x)
 
     def forward_kinematics(self, q) -> np.ndarray:
@@ -233,7 +241,7 @@ class PuuRobot:
             raise ValueError(f"slider positions {q.tolist()} m cannot be assembled")
         roots = [(-bq + sgn * np.sqrt(disc)) / 2.0 for sgn in (1.0, -1.0)]
         sols = [x0 + t * n for t in roots]
-        return max(sols, key=lambda s: s[2])
+        return max(sols, key=lambda s: self._sign * s[2])
 
     def jacobian(self, x) -> np.ndarray:
         """J_p(x) with qdot = J_p xdot (eq. 7)."""
@@ -250,7 +258,8 @@ class PuuRobot:
         """
         p = self.params
         jt_inv = np.linalg.inv(self.jacobian(x)).T
-        return p.g * (p.m_s + p.m_l / 2) + p.g * (p.m_mp + 1.5 * p.m_l) * jt_inv[:, 2]
+        m_l = 1e-3 if p.leg_model == "massless" else p.m_l
+        return p.g * (p.m_s + m_l / 2) + p.g * (p.m_mp + 1.5 * m_l) * jt_inv[:, 2]
 
     # ---- MuJoCo accessors -------------------------------------------------------
     def slider_positions(self) -> np.ndarray:

@@ -13,55 +13,55 @@
     <light pos="0.5 -1 2" dir="-0.3 0.6 -1"/>
     <geom name="floor" type="plane" pos="0 0 -0.05" size="1 1 0.05" rgba="0.85 0.85 0.85 1"/>
     <camera name="overview" pos="1.5 -1.5 1.2" xyaxes="0.707 0.707 0 -0.3 0.3 0.905"/>
-    <geom name="column_1" type="cylinder" fromto="2.36601761595e-17 -0.3864 -0.05 2.36601761595e-17 -0.3864 0.9" size="0.012" rgba="0.3 0.3 0.35 1"/>
-    <body name="slider_1" pos="2.36601761595e-17 -0.3864 0.183808229298">
+    <geom name="column_1" type="cylinder" fromto="-0.1932 -0.334632216022 -0.05 -0.1932 -0.334632216022 0.9" size="0.012" rgba="0.3 0.3 0.35 1"/>
+    <body name="slider_1" pos="-0.1932 -0.334632216022 1.0161917707">
       <joint name="q_1" type="slide" axis="0 0 1"/>
       <inertial pos="0 0 0" mass="1.5" diaginertia="0.002 0.002 0.002"/>
       <geom type="box" size="0.03 0.03 0.04" rgba="0.2 0.45 0.8 1"/>
-      <body name="leg_1" pos="-2.44929359829e-18 0.04 -0">
-        <joint name="lower_a_1" type="hinge" axis="1 6.12323399574e-17 -0"/>
-        <joint name="lower_b_1" type="hinge" axis="-5.09687919822e-17 0.832383541404 -0.5542"/>
-        <inertial pos="-8.48374070109e-18 0.13855 0.208095885351" mass="1" fullinertia="0.0208583333333 0.014467310941 0.00644102239233 3.91337255803e-19 5.87771004814e-19 -0.00959902896449"/>
-        <geom type="capsule" fromto="0 0 0 -1.69674814022e-17 0.2771 0.416191770702" size="0.01" rgba="0.9 0.5 0.2 1"/>
-        <body name="platform" pos="-1.69674814022e-17 0.2771 0.416191770702">
-          <joint name="upper_b_1" type="hinge" axis="-5.09687919822e-17 0.832383541404 -0.5542"/>
-          <joint name="upper_a_1" type="hinge" axis="1 6.12323399574e-17 -0"/>
-          <inertial pos="-4.24340115905e-18 0.0693 -0" mass="4.9" diaginertia="0.01 0.01 0.02"/>
-          <geom type="cylinder" pos="-4.24340115905e-18 0.0693 -0" size="0.0693 0.01" rgba="0.8 0.2 0.2 1"/>
-          <site name="platform_centre" pos="-4.24340115905e-18 0.0693 -0" size="0.01" rgba="1 1 0 1"/>
+      <body name="leg_1" pos="0.02 0.0346410161514 -0">
+        <joint name="lower_a_1" type="hinge" axis="0.866025403784 -0.5 0"/>
+        <joint name="lower_b_1" type="hinge" axis="-0.416191770702 -0.720865292548 -0.5542"/>
+        <inertial pos="0.069275 0.119987819694 -0.208095885351" mass="1" fullinertia="1e-06 1e-06 1e-06 0 0 0"/>
+        <geom type="capsule" fromto="0 0 0 0.13855 0.239975639389 -0.416191770702" size="0.01" rgba="0.9 0.5 0.2 1"/>
+        <body name="platform" pos="0.13855 0.239975639389 -0.416191770702">
+          <joint name="upper_b_1" type="hinge" axis="-0.416191770702 -0.720865292548 -0.5542"/>
+          <joint name="upper_a_1" type="hinge" axis="0.866025403784 -0.5 0"/>
+          <inertial pos="0.03465 0.0600155604823 -0" mass="4.9" diaginertia="0.01 0.01 0.02"/>
+          <geom type="cylinder" pos="0.03465 0.0600155604823 -0" size="0.0693 0.01" rgba="0.8 0.2 0.2 1"/>
+          <site name="platform_centre" pos="0.03465 0.0600155604823 -0" size="0.01" rgba="1 1 0 1"/>
         </body>
       </body>
     </body>
-    <geom name="column_2" type="cylinder" fromto="0.334632216022 0.1932 -0.05 0.334632216022 0.1932 0.9" size="0.012" rgba="0.3 0.3 0.35 1"/>
-    <body name="slider_2" pos="0.334632216022 0.1932 0.183808229298">
+    <geom name="column_2" type="cylinder" fromto="-0.1932 0.334632216022 -0.05 -0.1932 0.334632216022 0.9" size="0.012" rgba="0.3 0.3 0.35 1"/>
+    <body name="slider_2" pos="-0.1932 0.334632216022 1.0161917707">
       <joint name="q_2" type="slide" axis="0 0 1"/>
       <inertial pos="0 0 0" mass="1.5" diaginertia="0.002 0.002 0.002"/>
       <geom type="box" size="0.03 0.03 0.04" rgba="0.2 0.45 0.8 1"/>
-      <body name="leg_2" pos="-0.0346410161514 -0.02 -0">
-        <joint name="lower_a_2" type="hinge" axis="-0.5 0.866025403784 0"/>
-        <joint name="lower_b_2" type="hinge" axis="-0.720865292548 -0.416191770702 -0.5542"/>
-        <inertial pos="-0.119987819694 -0.069275 0.208095885351" mass="1" fullinertia="0.0160650665391 0.0192605777353 0.00644102239233 -0.00276739387396 0.00831300293491 0.00479951448225"/>
-        <geom type="capsule" fromto="0 0 0 -0.239975639389 -0.13855 0.416191770702" size="0.01" rgba="0.9 0.5 0.2 1"/>
-        <body name="cross_2" pos="-0.239975639389 -0.13855 0.416191770702">
-          <joint name="upper_b_2" type="hinge" axis="-0.720865292548 -0.416191770702 -0.5542"/>
-          <joint name="upper_a_2" type="hinge" axis="-0.5 0.866025403784 0"/>
+      <body name="leg_2" pos="0.02 -0.0346410161514 -0">
+        <joint name="lower_a_2" type="hinge" axis="-0.866025403784 -0.5 0"/>
+        <joint name="lower_b_2" type="hinge" axis="-0.416191770702 0.720865292548 -0.5542"/>
+        <inertial pos="0.069275 -0.119987819694 -0.208095885351" mass="1" fullinertia="1e-06 1e-06 1e-06 0 0 0"/>
+        <geom type="capsule" fromto="0 0 0 0.13855 -0.239975639389 -0.416191770702" size="0.01" rgba="0.9 0.5 0.2 1"/>
+        <body name="cross_2" pos="0.13855 -0.239975639389 -0.416191770702">
+          <joint name="upper_b_2" type="hinge" axis="-0.416191770702 0.720865292548 -0.5542"/>
+          <joint name="upper_a_2" type="hinge" axis="-0.866025403784 -0.5 0"/>
           <inertial pos="0 0 0" mass="0.05" diaginertia="0.01 0.01 0.01"/>
         </body>
       </body>
     </body>
-    <geom name="column_3" type="cylinder" fromto="-0.334632216022 0.1932 -0.05 -0.334632216022 0.1932 0.9" size="0.012" rgba="0.3 0.3 0.35 1"/>
-    <body name="slider_3" pos="-0.334632216022 0.1932 0.183808229298">
+    <geom name="column_3" type="cylinder" fromto="0.3864 0 -0.05 0.3864 0 0.9" size="0.012" rgba="0.3 0.3 0.35 1"/>
+    <body name="slider_3" pos="0.3864 0 1.0161917707">
       <joint name="q_3" type="slide" axis="0 0 1"/>
       <inertial pos="0 0 0" mass="1.5" diaginertia="0.002 0.002 0.002"/>
       <geom type="box" size="0.03 0.03 0.04" rgba="0.2 0.45 0.8 1"/>
-      <body name="leg_3" pos="0.0346410161514 -0.02 -0">
-        <joint name="lower_a_3" type="hinge" axis="-0.5 -0.866025403784 0"/>
-        <joint name="lower_b_3" type="hinge" axis="0.720865292548 -0.416191770702 -0.5542"/>
-        <inertial pos="0.119987819694 -0.069275 0.208095885351" mass="1" fullinertia="0.0160650665391 0.0192605777353 0.00644102239233 0.00276739387396 -0.00831300293491 0.00479951448225"/>
-        <geom type="capsule" fromto="0 0 0 0.239975639389 -0.13855 0.416191770702" size="0.01" rgba="0.9 0.5 0.2 1"/>
-        <body name="cross_3" pos="0.239975639389 -0.13855 0.416191770702">
-          <joint name="upper_b_3" type="hinge" axis="0.720865292548 -0.416191770702 -0.5542"/>
-          <joint name="upper_a_3" type="hinge" axis="-0.5 -0.866025403784 0"/>
+      <body name="leg_3" pos="-0.04 -0 -0">
+        <joint name="lower_a_3" type="hinge" axis="0 1 0"/>
+        <joint name="lower_b_3" type="hinge" axis="0.832383541404 0 -0.5542"/>
+        <inertial pos="-0.13855 0 -0.208095885351" mass="1" fullinertia="1e-06 1e-06 1e-06 0 0 0"/>
+        <geom type="capsule" fromto="0 0 0 -0.2771 0 -0.416191770702" size="0.01" rgba="0.9 0.5 0.2 1"/>
+        <body name="cross_3" pos="-0.2771 0 -0.416191770702">
+          <joint name="upper_b_3" type="hinge" axis="0.832383541404 0 -0.5542"/>
+          <joint name="upper_a_3" type="hinge" axis="0 1 0"/>
           <inertial pos="0 0 0" mass="0.05" diaginertia="0.01 0.01 0.01"/>
         </body>
       </body>

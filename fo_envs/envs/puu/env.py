@@ -1,0 +1,312 @@
+"""PuuContact-v0: the 3-PUU translational parallel robot under KD / KDHD / KDHDc impedance control."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from gymnasium.utils import EzPickle
+
+from fo_envs.controllers.cartesian import (
+    ERROR_DERIVATIVES,
+    PUU_COMPARISONS,
+    PUU_CONTROLLERS,
+    CartesianImpedanceController,
+    puu_gains,
+    rotation_z,
+)
+from fo_envs.core.controlled_env import ControlledEnv
+from fo_envs.core.metrics import EpisodeMetrics, settling_time
+from fo_envs.core.validation import check_choice
+from fo_envs.envs.puu.model import PuuParams, PuuRobot
+
+CASES = ("A", "B", "C")
+#: per case: stiffness diagonal in P (N/m), external force in W (N), rotation of P about z (deg)
+CASE_DEFAULTS = {
+    "A": ((1e3, 1e3, 1e3), (0.0, 0.0, 0.0), 0.0),
+    "B": ((2e4, 2e4, 1e3), (100.0, 100.0, 100.0), 0.0),
+    "C": ((1e3, 2e4, 2e4), (0.0, 100.0, 100.0), 45.0),
+}
+AXES = ("x", "y", "z")
+# Observation scales (each entry is divided by its scale to be of order one)
+_E_SCALE = 1e-2  # m
+_DE_SCALE = 0.1  # m/s
+_HE_SCALE = 2e-2  # m s^-1/2
+_X_SCALE = 0.1  # m
+_XDOT_SCALE = 0.2  # m/s
+
+
+@dataclass(frozen=True)
+class RampGoReturn:
+    """Case A's reference (Section 5.2): constant velocity from x0 to x0 + dx in ``t_ramp``,
+    stop ``t_stop``, back in ``t_ramp``, stop ``t_stop``. Velocity steps at the corners
+    (the acceleration is impulsive there and reported as 0)."""
+
+    x0: np.ndarray
+    dx: np.ndarray
+    t_ramp: float
+    t_stop: float
+
+    @property
+    def duration(self) -> float:
+        return 2 * (self.t_ramp + self.t_stop)
+
+    def rest_windows(self) -> list[tuple[float, float]]:
+        """(end of the go ramp, start of the return) and (end of the return, end)."""
+        tr, ts = self.t_ramp, self.t_stop
+        return [(tr, tr + ts), (2 * tr + ts, self.duration)]
+
+    def __call__(self, t: float):
+        x0, dx = np.asarray(self.x0, dtype=float), np.asarray(self.dx, dtype=float)
+        tr, ts = self.t_ramp, self.t_stop
+        if t < 0:
+            return x0.copy(), np.zeros(3)
+        if t < tr:
+            return x0 + dx * t / tr, dx / tr
+        if t < tr + ts:
+            return x0 + dx, np.zeros(3)
+        if t < 2 * tr + ts:
+            return x0 + dx * (1.0 - (t - tr - ts) / tr), -dx / tr
+        return x0.copy(), np.zeros(3)
+
+
+class PuuContactEnv(ControlledEnv, EzPickle):
+    """3-PUU parallel robot under KD / KDHD / KDHDc impedance control (Bruzzone et al. 2022).
+
+    The default episode is the paper's case A, comparison I: the platform's reference
+    moves at constant velocity by (0.1, 0.1, 0.1) m in ``t_ramp`` = 0.5 s, stops 3 s,
+    returns in 0.5 s and stops 3 s (7 s), with isotropic k = 1e3 N/m, Ts = 5 ms, n = 10.
+    ``case="B"``: constant reference, force [100, 100, 100] N on the platform from t = 0,
+    k = (2e4, 2e4, 1e3) N/m. ``case="C"``: force [0, 100, 100] N, k = (1e3, 2e4, 2e4) N/m
+    in a principal frame rotated 45 deg about z (eq. 25). The action is a residual motor
+    force added to the classical command (``action_mode="residual"``) or the whole
+    force (``"direct"``).
+
+    ## Action space (Box(-1, 1, (3,)))
+
+    | i | actuator | residual mode: force added | direct mode: force |
+    |---|---|---|---|
+    | 0-2 | slider i+1 (along +z) | ``residual_scale[i] * a_i`` (N) | ``command_scale[i] * a_i`` (N) |
+
+    ## Observation space (Box(-inf, inf, (22,)), float32)
+
+    | i | name | meaning | unit / scale |
+    |---|---|---|---|
+    | 0-2 | e_x, e_y, e_z | x_d - x(q) | m / 0.01 |
+    | 3-5 | de_* | the controller's first derivative of the error | m/s / 0.1 |
+    | 6-8 | hde_* | half derivative of the error (GL, n = 10) | m s^-1/2 / 0.02 |
+    | 9-11 | x, y, z | platform position minus the home position | m / 0.1 |
+    | 12-14 | dx, dy, dz | platform velocity J_p^-1 qdot | m/s / 0.2 |
+    | 15-17 | tau_c_1..3 | classical motor force minus gravity compensation | N / command_scale |
+    | 18-20 | v_ref_x,y,z | reference velocity | m/s / 0.2 |
+    | 21 | phase | t / episode duration | 1 |
+
+    ## Reward
+
+    ``impedance = -|x - x_imp|^2 / (1 mm)^2 * Ts`` with x_imp = x_d + K^-1 F_ext, the
+    position the commanded stiffness should give (x_d in free motion);
+    ``effort = -effort_weight * sum_i ((tau_i - tau_g,i) / effort_scale)^2 * Ts``;
+    ``force_peak = -peak_weight * sum_i max(0, |tau_i - tau_g,i| - force_peak_limit) / effort_scale * Ts``;
+    ``safety = -100`` when the error exceeds ``max_tracking_error`` (the episode ends).
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    def __init__(
+        self,
+        controller: str = "kdhd",
+        case: str = "A",
+        comparison: str = "I",
+        action_mode: str = "residual",
+        stiffness=None,
+        external_force=None,
+        principal_rotation_deg: float | None = None,
+        t_ramp: float = 0.5,
+        t_stop: float = 3.0,
+        displacement=(0.1, 0.1, 0.1),
+        duration: float | None = None,
+        error_derivative: str = "backward",
+        control_dt: float = 0.005,
+        physics_dt: float = 0.0005,
+        filter_order: int = 10,
+        leg_model: str = "point",
+        base_angles_deg=(240.0, 120.0, 0.0),
+        sliders_above: bool = True,
+        residual_scale=5.0,
+        command_scale=100.0,
+        effort_scale: float = 20.0,
+        effort_weight: float = 0.1,
+        peak_weight: float = 1.0,
+        force_peak_limit: float = 50.0,
+        max_tracking_error: float = 0.2,
+        force_limit=None,
+        metrics_every_substep: bool = False,
+        render_mode: str | None = None,
+    ):
+        EzPickle.__init__(
+            self, controller, case, comparison, action_mode, stiffness, external_force,
+            principal_rotation_deg, t_ramp, t_stop, displacement, duration, error_derivative,
+            control_dt, physics_dt, filter_order, leg_model, base_angles_deg, sliders_above,
+            residual_scale, command_scale,
+            effort_scale, effort_weight, peak_weight, force_peak_limit, max_tracking_error,
+            force_limit, metrics_every_substep, render_mode,
+        )
+        check_choice("controller", controller, PUU_CONTROLLERS)
+        check_choice("case", case, CASES)
+        check_choice("comparison", comparison, tuple(PUU_COMPARISONS))
+        check_choice("error_derivative", error_derivative, ERROR_DERIVATIVES)
+        for name, v in (("t_ramp", t_ramp), ("t_stop", t_stop), ("effort_scale", effort_scale),
+                        ("max_tracking_error", max_tracking_error), ("force_peak_limit", force_peak_limit)):
+            if not np.isfinite(v) or v <= 0:
+                raise ValueError(f"{name} must be finite and > 0, got {v!r}")
+        for name, v in (("effort_weight", effort_weight), ("peak_weight", peak_weight)):
+            if not np.isfinite(v) or v < 0:
+                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+        k0, f0, rot0 = CASE_DEFAULTS[case]
+        self.controller_name = controller
+        self.case = case
+        self.comparison = comparison
+        k_in = k0 if stiffness is None else stiffness
+        self.stiffness = np.broadcast_to(np.asarray(k_in, float), (3,)).copy()
+        self.external_force = np.broadcast_to(
+            np.asarray(f0 if external_force is None else external_force, float), (3,)).copy()
+        if not np.all(np.isfinite(self.external_force)):
+            raise ValueError(f"external_force must be finite (N), got {external_force!r}")
+        rot_in = rot0 if principal_rotation_deg is None else principal_rotation_deg
+        self.principal_rotation_deg = float(rot_in)
+        rotation = (None if self.principal_rotation_deg == 0.0
+                    else rotation_z(np.deg2rad(self.principal_rotation_deg)))
+        self.robot = PuuRobot(PuuParams(leg_model=leg_model, b_angles_deg=tuple(map(float, base_angles_deg)),
+                                        sliders_above=bool(sliders_above)),
+                              physics_dt=physics_dt)
+        self.mj_model, self.mj_data = self.robot.model, self.robot.data
+        gains = puu_gains(controller, comparison, k=self.stiffness, m=self.robot.params.m_mp,
+                          rotation=rotation)
+        self.gains = gains
+        self.controller = CartesianImpedanceController(
+            gains, dt=control_dt, n=filter_order, error_derivative=error_derivative)
+        k_world = gains.matrices()[0]
+        #: the displacement the commanded stiffness gives under the external force, K^-1 F
+        self.commanded_displacement = np.linalg.solve(k_world, self.external_force)
+        x0 = self.robot.x_home
+        if case == "A":
+            self.reference = RampGoReturn(x0, np.asarray(displacement, float), t_ramp, t_stop)
+            total = self.reference.duration if duration is None else float(duration)
+        else:
+            self.reference = RampGoReturn(x0, np.zeros(3), t_ramp, t_stop)
+            total = 3.0 if duration is None else float(duration)
+        if not np.isfinite(total) or total <= 0:
+            raise ValueError(f"duration must be finite and > 0 s, got {duration!r}")
+        self.duration = total
+        self.effort_scale = float(effort_scale)
+        self.effort_weight = float(effort_weight)
+        self.peak_weight = float(peak_weight)
+        self.force_peak_limit = float(force_peak_limit)
+        self.max_tracking_error = float(max_tracking_error)
+        obs_names = (
+            *(f"e_{c}" for c in AXES), *(f"de_{c}" for c in AXES), *(f"hde_{c}" for c in AXES),
+            *AXES, *(f"d{c}" for c in AXES), *(f"tau_c_{i}" for i in (1, 2, 3)),
+            *(f"v_ref_{c}" for c in AXES), "phase",
+        )
+        self._setup(
+            control_dt=control_dt, physics_dt=physics_dt, n_steps=int(round(total / control_dt)),
+            action_mode=action_mode, command_names=("tau_1", "tau_2", "tau_3"),
+            residual_scale=residual_scale, command_scale=command_scale, command_limit=force_limit,
+            obs_names=obs_names, render_mode=render_mode, metrics_every_substep=metrics_every_substep,
+        )
+        self._obs_scale = np.concatenate([
+            [_E_SCALE] * 3, [_DE_SCALE] * 3, [_HE_SCALE] * 3, [_X_SCALE] * 3, [_XDOT_SCALE] * 3,
+            self.command_scale, [_XDOT_SCALE] * 3, [1.0],
+        ])
+        self._new_metrics()
+        self._e = self._de = self._hde = self._x = self._xdot = np.zeros(3)
+        self._tau_g = np.zeros(3)
+        self._e_true = np.zeros(3)
+
+    def _new_metrics(self) -> None:
+        self.metrics = EpisodeMetrics(self.metrics_dt, AXES, self.command_names)
+        self._pos: list[np.ndarray] = []
+
+    # ---- scenario hooks -----------------------------------------------------------
+    def _scenario_reset(self, options: dict) -> None:
+        self.robot.set_platform_position(self.reference(0.0)[0])
+        self.robot.apply_force(self.external_force)
+        self.controller.reset()
+        self._new_metrics()
+
+    def _scenario_classical_command(self) -> np.ndarray:
+        q, qdot = self.robot.slider_positions(), self.robot.slider_velocities()
+        x = self.robot.forward_kinematics(q)
+        jac_inv = np.linalg.inv(self.robot.jacobian(x))  # dx/dq: J_p^-T = (J_p^-1)^T
+        x_d, v_d = self.reference(self.time)
+        self._x, self._xdot = x, jac_inv @ qdot
+        self._e = x_d - x
+        self._de = v_d - self._xdot
+        self._tau_g = self.robot.gravity_compensation(x)
+        tau = self.controller.command(self._e, self._de, jac_inv, self._tau_g)
+        self._hde = self.controller.last_half_derivative
+        return tau
+
+    def _scenario_observation(self) -> np.ndarray:
+        raw = np.concatenate([
+            self._e, self._de, self._hde, self._x - self.robot.x_home, self._xdot,
+            self.classical_command - self._tau_g, self.reference(self.time)[1], [self.time / self.duration],
+        ])
+        return (raw / self._obs_scale).astype(np.float32)
+
+    def tracking_error(self, t: float) -> np.ndarray:
+        """True error x_d(t) - x of the platform centre (m), from MuJoCo's site."""
+        return self.reference(t)[0] - self.robot.platform_position()
+
+    def _scenario_record(self, command: np.ndarray, t: float) -> None:
+        # efforts net of the gravity compensation, as the paper reports them (Section 5.1)
+        self.metrics.add(t, self.tracking_error(t), command - self._tau_g)
+        self._pos.append(self.robot.platform_position())
+
+    def _scenario_reward_terms(self, command: np.ndarray) -> dict[str, float]:
+        e = self._e_true = self.tracking_error(self.time)
+        dev = e + self.commanded_displacement  # x_imp - x
+        net = (command - self._tau_g) / self.effort_scale
+        over = np.maximum(0.0, np.abs(command - self._tau_g) - self.force_peak_limit) / self.effort_scale
+        terms = {
+            "impedance": -float(dev @ dev) / 1e-6 * self.control_dt,
+            "effort": -self.effort_weight * float(net @ net) * self.control_dt,
+            "force_peak": -self.peak_weight * float(over.sum()) * self.control_dt,
+        }
+        if np.abs(e).max() > self.max_tracking_error:
+            terms["safety"] = -100.0
+        return terms
+
+    def _scenario_terminated(self) -> bool:
+        return bool(np.abs(self._e_true).max() > self.max_tracking_error)
+
+    def _scenario_metrics(self) -> dict:
+        """Table 3's indices per axis and actuator, plus the steady-state displacement."""
+        band = 0.02 * float(np.abs(self.reference.dx).max()) if self.case == "A" else None
+        windows = self.reference.rest_windows() if self.case == "A" else ()
+        out = self.metrics.summary(settle_windows=windows, settle_band=band)
+        t, e, _ = self.metrics.arrays()
+        dt = self.metrics.dt
+        out["e_tot"] = out["ice"]  # eq. 23
+        for i, c in enumerate(AXES):
+            out[f"iae_{c}"] = float(np.abs(e[:, i]).sum() * dt)
+            if band is not None:  # Table 3: after phase 1, per axis
+                ts = [settling_time(t, e[:, i], a, band, b) for a, b in windows]
+                out[f"t_s_{c}"], out[f"t_s_{c}_return"] = float(ts[0]), float(ts[1])
+        # steady state: mean displacement from the reference over the last 10 % of the episode
+        n_tail = max(1, len(t) // 10)
+        disp = -e[-n_tail:].mean(axis=0)
+        for i, c in enumerate(AXES):
+            out[f"x_ss_{c}"] = float(disp[i])
+            out[f"x_ss_commanded_{c}"] = float(self.commanded_displacement[i])
+        if band is not None:
+            out["settling_band"] = band
+        return out
+
+    def _scenario_info(self) -> dict:
+        return {"case": self.case}
+
+    def _render_camera(self):
+        return "overview"

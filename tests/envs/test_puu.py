@@ -95,3 +95,90 @@ def test_platform_stays_translational_in_fast_motion():
                                         - robot.platform_position()).max())
     assert worst_rot < 1e-5  # rad
     assert worst_fk < 1e-6  # m: the analytic model sees what MuJoCo does
+
+
+# ---- the environment and the paper's results ---------------------------------------
+from fo_envs.core.fractional import gl_weight_sum  # noqa: E402
+from fo_envs.envs.puu.env import PuuContactEnv  # noqa: E402
+from fo_envs.envs.puu.reproduce import PAPER_TABLE_3, QUANTITIES, run, run_episode  # noqa: E402
+
+
+def test_zero_residual_is_the_classical_controller():
+    env = PuuContactEnv(controller="kdhdc")
+    env.reset(seed=0)
+    for _ in range(50):
+        expected = env.classical_command.copy()
+        env.step(np.zeros(3))
+        np.testing.assert_array_equal(env.applied_command, expected)
+
+
+def test_bad_env_input():
+    with pytest.raises(ValueError, match="case"):
+        PuuContactEnv(case="D")
+    with pytest.raises(ValueError, match="comparison"):
+        PuuContactEnv(comparison="IV")
+    with pytest.raises(ValueError, match="leg_model"):
+        PuuContactEnv(leg_model="spring")
+    with pytest.raises(ValueError, match="t_ramp"):
+        PuuContactEnv(t_ramp=0.0)
+
+
+def _steady(controller, case, **kw):
+    m, env = run_episode(controller, case=case, comparison="II", metrics_every_substep=False, **kw)
+    assert not m["diverged"]
+    return np.array([m[f"x_ss_{c}"] for c in "xyz"]), env
+
+
+@pytest.mark.parametrize("case", ["B", "C"])
+def test_kd_and_kdhdc_settle_at_f_over_k(case):
+    # Section 5.3/5.4: KD and the compensated KDHDc settle at K^-1 F; tolerance 0.05 %
+    # (measured: 4e-5 relative, from the held gravity compensation and the welds' softness)
+    for ctrl in ("kd", "kdhdc"):
+        x_ss, env = _steady(ctrl, case)
+        np.testing.assert_allclose(x_ss, env.commanded_displacement, rtol=5e-4)
+
+
+@pytest.mark.parametrize("case", ["B", "C"])
+def test_kdhd_offset_is_what_w_half_predicts(case):
+    # uncompensated: the filter adds W_1/2(n)/sqrt(Ts) HD to the static stiffness (eq. 5)
+    x_ss, env = _steady("kdhd", case)
+    k, _, hd = env.gains.matrices()
+    w = gl_weight_sum(0.5, 10) / np.sqrt(0.005)
+    assert w == pytest.approx(2.4918, abs=1e-4)
+    np.testing.assert_allclose(x_ss, np.linalg.solve(k + w * hd, env.external_force), rtol=5e-4)
+    assert np.all(np.abs(x_ss) < 0.75 * np.abs(env.commanded_displacement))  # visibly stiffer
+
+
+def test_rotated_principal_frame_gives_figure_11_direction():
+    # case C: compliance along x_P, 45 deg about z. A force along x_W (Figure 11's text)
+    # moves the platform mostly along x_P: slightly more along x_W than y_W, both positive
+    x_ss, env = _steady("kdhdc", "C", external_force=(100.0, 0.0, 100.0))
+    assert x_ss[0] > x_ss[1] > 0
+    x_p = np.array([1.0, 1.0]) / np.sqrt(2)
+    angle = np.degrees(np.arccos(x_ss[:2] @ x_p / np.linalg.norm(x_ss[:2])))
+    assert angle == pytest.approx(np.degrees(np.arctan2(2.5, 50.0)), abs=0.1)  # 70.7 mm on x_P, -3.5 on y_P
+    # with the printed force [0, 100, 100] the same frame gives y_W > x_W (docs/puu.md)
+    x_ss2, _ = _steady("kdhdc", "C")
+    assert x_ss2[1] > x_ss2[0] > 0
+    np.testing.assert_allclose(x_ss2 * 1e3, [47.5, 52.5, 5.0], rtol=5e-4)
+
+
+@pytest.mark.parametrize("ctrl", ["KD", "KDHD"])
+def test_table_3_comparison_i_ramp_1s(ctrl):
+    # every quantity within 2 % of the paper (measured: <= 1.5 %), except KDHD's tau_1,max,
+    # which is +6.6 % (a start-up transient we do not reproduce, docs/puu.md)
+    m, _ = run_episode(ctrl.lower(), comparison="I", t_ramp=1.0)
+    for q, (key, _, factor) in QUANTITIES.items():
+        paper = PAPER_TABLE_3[("I", 1.0, ctrl)][q]
+        tol = 0.10 if (ctrl, q) == ("KDHD", "tau_1_max") else 0.02
+        assert m[key] * factor == pytest.approx(paper, rel=tol), q
+
+
+def test_reproduce_json_schema(tmp_path):
+    res = run(as_json=True, out_dir=tmp_path, quick=True)
+    assert res["scenario"] == "puu"
+    for r in res["rows"]:
+        assert {"case", "quantity", "unit", "paper", "ours", "diff_pct"} <= set(r)
+    assert len([r for r in res["rows"] if r["case"].startswith("A ")]) == 2 * len(QUANTITIES)
+    assert len([r for r in res["rows"] if r["quantity"].startswith("x_ss")]) == 18
+    assert res["averages"]["paper_text"]["iae"] == -25.0

@@ -80,6 +80,7 @@ def aggregate(rows: Iterable[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]
         entry["diverged"] = sum(bool(r.get("diverged")) for r in rs)
         kwargs = {json.dumps(r.get("env_kwargs"), sort_keys=True) for r in rs}
         entry["mixed_env_kwargs"] = len(kwargs) > 1
+        entry["command"] = next((r["command"] for r in rs if r.get("command")), None)
         table[env_id].append(entry)
     for entries in table.values():
         entries.sort(key=lambda e: (-e["reward_mean"] if math.isfinite(e["reward_mean"]) else math.inf,
@@ -117,6 +118,9 @@ def format_table(env_id: str, entries: list[dict[str, Any]]) -> str:
     out += [fmt_row(r) for r in lines]
     if any(e["mixed_env_kwargs"] for e in entries):
         out.append("* rows recorded with different env_kwargs are pooled")
+    for e in entries:
+        if e.get("command"):
+            out.append(f"{e['policy']} was trained by: {e['command']}")
     return "\n".join(out)
 
 

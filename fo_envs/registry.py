@@ -39,6 +39,15 @@ ENVS: dict[str, EnvSpec] = {
             paper="scara-rrpr-pdd-half-position-control (Bruzzone & Bozzini), Section 2",
             scenario="inertial_axis",
         ),
+        EnvSpec(
+            env_id="fo_envs/PuuContact-v0",
+            entry_point="fo_envs.envs.puu.env:PuuContactEnv",
+            max_episode_steps=1400,  # case A: 2 (t_ramp + t_stop) = 7 s at Ts = 5 ms
+            controllers=("kd", "kdhd", "kdhdc"),
+            default_controller="kdhd",
+            paper="3puu-kdhd-impedance-control (Bruzzone, Fanghella & Basso 2022)",
+            scenario="puu",
+        ),
     ]
 }
 

@@ -12,6 +12,7 @@ from fo_envs.core.validation import check_choice
 SCENARIOS = {
     "scara": "fo_envs.envs.scara.reproduce",
     "inertial_axis": "fo_envs.envs.inertial_axis.reproduce",
+    "puu": "fo_envs.envs.puu.reproduce",
 }
 
 

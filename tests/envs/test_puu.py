@@ -181,4 +181,50 @@ def test_reproduce_json_schema(tmp_path):
         assert {"case", "quantity", "unit", "paper", "ours", "diff_pct"} <= set(r)
     assert len([r for r in res["rows"] if r["case"].startswith("A ")]) == 2 * len(QUANTITIES)
     assert len([r for r in res["rows"] if r["quantity"].startswith("x_ss")]) == 18
+    assert len([r for r in res["rows"] if r["case"].startswith("contact")]) == 3
     assert res["averages"]["paper_text"]["iae"] == -25.0
+
+
+# ---- contact with a compliant surface (beyond the paper: issue item 4) -------------
+def _press(controller, **kw):
+    m, env = run_episode(controller, case="contact", comparison="II", metrics_every_substep=False, **kw)
+    assert not m["diverged"]
+    return m, env
+
+
+def _series_force(k_robot, k_surface, depth):
+    return k_robot * k_surface * depth / (k_robot + k_surface)
+
+
+def test_kdhdc_presses_with_the_commanded_impedance():
+    # reference 5 cm down, surface 2 cm below the tool: 3 cm of commanded penetration into
+    # the series of the robot's k_z = 1e3 N/m and the surface's 5e4 N/m
+    for ctrl in ("kd", "kdhdc"):
+        m, env = _press(ctrl)
+        assert m["contact_force_hold"] == pytest.approx(m["contact_force_impedance_hold"], rel=1e-3)
+        assert m["contact_force_hold"] == pytest.approx(_series_force(1e3, 5e4, 0.03), rel=2e-3)
+
+
+def test_uncompensated_kdhd_presses_harder_by_what_w_half_predicts():
+    m, env = _press("kdhd")
+    k_eff = 1e3 + gl_weight_sum(0.5, 10) / np.sqrt(0.005) * env.gains.hd[2]
+    assert m["contact_force_hold"] == pytest.approx(_series_force(k_eff, 5e4, 0.03), rel=2e-3)
+    assert m["contact_force_hold"] > 1.8 * m["contact_force_impedance_hold"]  # 56 N against 29 N
+
+
+def test_tilted_surface_pushes_along_its_normal():
+    m, env = _press("kdhdc", surface_normal=(0.3, 0.0, 1.0))
+    f = env._fc[int(3.4 / env.metrics_dt)]  # during the hold (the tool lifts off at the end)
+    n = env.surface.unit_normal()
+    np.testing.assert_allclose(f / np.linalg.norm(f), n, atol=1e-6)  # frictionless
+    assert m["contact_force_hold"] == pytest.approx(m["contact_force_impedance_hold"], rel=1e-3)
+
+
+def test_no_contact_without_surface_and_bad_surface_input():
+    env = PuuContactEnv()
+    env.reset(seed=0)
+    assert env.surface is None and not env.robot.contact_force().any()
+    with pytest.raises(ValueError, match="stiffness"):
+        PuuContactEnv(surface_stiffness=-1.0)
+    with pytest.raises(ValueError, match="normal"):
+        PuuContactEnv(case="contact", surface_normal=(0.0, 0.0, 0.0))

@@ -18,14 +18,15 @@ from fo_envs.controllers.cartesian import (
 from fo_envs.core.controlled_env import ControlledEnv
 from fo_envs.core.metrics import EpisodeMetrics, settling_time
 from fo_envs.core.validation import check_choice
-from fo_envs.envs.puu.model import PuuParams, PuuRobot
+from fo_envs.envs.puu.model import TOOL_OFFSET, TOOL_RADIUS, ContactSurface, PuuParams, PuuRobot
 
-CASES = ("A", "B", "C")
+CASES = ("A", "B", "C", "contact")
 #: per case: stiffness diagonal in P (N/m), external force in W (N), rotation of P about z (deg)
 CASE_DEFAULTS = {
     "A": ((1e3, 1e3, 1e3), (0.0, 0.0, 0.0), 0.0),
     "B": ((2e4, 2e4, 1e3), (100.0, 100.0, 100.0), 0.0),
     "C": ((1e3, 2e4, 2e4), (0.0, 100.0, 100.0), 45.0),
+    "contact": ((2e4, 2e4, 1e3), (0.0, 0.0, 0.0), 0.0),
 }
 AXES = ("x", "y", "z")
 # Observation scales (each entry is divided by its scale to be of order one)
@@ -78,7 +79,10 @@ class PuuContactEnv(ControlledEnv, EzPickle):
     returns in 0.5 s and stops 3 s (7 s), with isotropic k = 1e3 N/m, Ts = 5 ms, n = 10.
     ``case="B"``: constant reference, force [100, 100, 100] N on the platform from t = 0,
     k = (2e4, 2e4, 1e3) N/m. ``case="C"``: force [0, 100, 100] N, k = (1e3, 2e4, 2e4) N/m
-    in a principal frame rotated 45 deg about z (eq. 25). The action is a residual motor
+    in a principal frame rotated 45 deg about z (eq. 25). ``case="contact"`` (beyond the
+    paper): the reference goes 5 cm down and back (k = (2e4, 2e4, 1e3) N/m) while a
+    5e4 N/m surface 2 cm below the tool stops the platform; ``surface_*`` keywords set its
+    stiffness, damping, position and (tilted) normal. The action is a residual motor
     force added to the classical command (``action_mode="residual"``) or the whole
     force (``"direct"``).
 
@@ -125,7 +129,7 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         principal_rotation_deg: float | None = None,
         t_ramp: float = 0.5,
         t_stop: float = 3.0,
-        displacement=(0.1, 0.1, 0.1),
+        displacement=None,
         duration: float | None = None,
         error_derivative: str = "backward",
         control_dt: float = 0.005,
@@ -142,6 +146,10 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         force_peak_limit: float = 50.0,
         max_tracking_error: float = 0.2,
         force_limit=None,
+        surface_stiffness: float | None = None,
+        surface_damping: float = 50.0,
+        surface_point=None,
+        surface_normal=(0.0, 0.0, 1.0),
         metrics_every_substep: bool = False,
         render_mode: str | None = None,
     ):
@@ -151,7 +159,8 @@ class PuuContactEnv(ControlledEnv, EzPickle):
             control_dt, physics_dt, filter_order, leg_model, base_angles_deg, sliders_above,
             residual_scale, command_scale,
             effort_scale, effort_weight, peak_weight, force_peak_limit, max_tracking_error,
-            force_limit, metrics_every_substep, render_mode,
+            force_limit, surface_stiffness, surface_damping, surface_point, surface_normal,
+            metrics_every_substep, render_mode,
         )
         check_choice("controller", controller, PUU_CONTROLLERS)
         check_choice("case", case, CASES)
@@ -178,9 +187,19 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         self.principal_rotation_deg = float(rot_in)
         rotation = (None if self.principal_rotation_deg == 0.0
                     else rotation_z(np.deg2rad(self.principal_rotation_deg)))
+        # the contact surface (issue item 4): on by default in case "contact", else if given
+        if surface_stiffness is None and case == "contact":
+            surface_stiffness = 5e4
+        self.surface = None
+        if surface_stiffness is not None:
+            home_tip = PuuParams().z_home - TOOL_OFFSET - TOOL_RADIUS
+            point = (0.0, 0.0, home_tip - 0.02) if surface_point is None else tuple(map(float, surface_point))
+            self.surface = ContactSurface(stiffness=float(surface_stiffness), damping=float(surface_damping),
+                                          point=point, normal=tuple(map(float, surface_normal)))
+            self.surface.validate()
         self.robot = PuuRobot(PuuParams(leg_model=leg_model, b_angles_deg=tuple(map(float, base_angles_deg)),
                                         sliders_above=bool(sliders_above)),
-                              physics_dt=physics_dt)
+                              physics_dt=physics_dt, surface=self.surface)
         self.mj_model, self.mj_data = self.robot.model, self.robot.data
         gains = puu_gains(controller, comparison, k=self.stiffness, m=self.robot.params.m_mp,
                           rotation=rotation)
@@ -190,8 +209,12 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         k_world = gains.matrices()[0]
         #: the displacement the commanded stiffness gives under the external force, K^-1 F
         self.commanded_displacement = np.linalg.solve(k_world, self.external_force)
+        self._k_world = k_world
+        self._k_inv = np.linalg.inv(k_world)
         x0 = self.robot.x_home
-        if case == "A":
+        if case in ("A", "contact"):
+            if displacement is None:
+                displacement = (0.1, 0.1, 0.1) if case == "A" else (0.0, 0.0, -0.05)
             self.reference = RampGoReturn(x0, np.asarray(displacement, float), t_ramp, t_stop)
             total = self.reference.duration if duration is None else float(duration)
         else:
@@ -228,6 +251,7 @@ class PuuContactEnv(ControlledEnv, EzPickle):
     def _new_metrics(self) -> None:
         self.metrics = EpisodeMetrics(self.metrics_dt, AXES, self.command_names)
         self._pos: list[np.ndarray] = []
+        self._fc: list[np.ndarray] = []
 
     # ---- scenario hooks -----------------------------------------------------------
     def _scenario_reset(self, options: dict) -> None:
@@ -264,10 +288,13 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         # efforts net of the gravity compensation, as the paper reports them (Section 5.1)
         self.metrics.add(t, self.tracking_error(t), command - self._tau_g)
         self._pos.append(self.robot.platform_position())
+        self._fc.append(self.robot.contact_force())
 
     def _scenario_reward_terms(self, command: np.ndarray) -> dict[str, float]:
         e = self._e_true = self.tracking_error(self.time)
-        dev = e + self.commanded_displacement  # x_imp - x
+        # x_imp - x, with x_imp = x_d + K^-1 (F_applied + F_contact): the commanded impedance
+        f_c = self.robot.contact_force()
+        dev = e + self.commanded_displacement + (self._k_inv @ f_c if f_c.any() else 0.0)
         net = (command - self._tau_g) / self.effort_scale
         over = np.maximum(0.0, np.abs(command - self._tau_g) - self.force_peak_limit) / self.effort_scale
         terms = {
@@ -298,6 +325,18 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         # steady state: mean displacement from the reference over the last 10 % of the episode
         n_tail = max(1, len(t) // 10)
         disp = -e[-n_tail:].mean(axis=0)
+        if self.surface is not None:
+            fc = np.array(self._fc)
+            n = self.surface.unit_normal()
+            out["contact_force_max"] = float(np.linalg.norm(fc, axis=1).max()) if len(fc) else 0.0
+            # end of the hold (last 10 % of the first stop): force against the impedance's
+            tr, ts = self.reference.t_ramp, self.reference.t_stop
+            hold = (t >= tr + 0.9 * ts) & (t < tr + ts)
+            if hold.any():
+                pos = np.array(self._pos)[hold]
+                x_d = np.array([self.reference(ti)[0] for ti in t[hold]])
+                out["contact_force_hold"] = float((fc[hold] @ n).mean())
+                out["contact_force_impedance_hold"] = float(((pos - x_d) @ self._k_world.T @ n).mean())
         for i, c in enumerate(AXES):
             out[f"x_ss_{c}"] = float(disp[i])
             out[f"x_ss_commanded_{c}"] = float(self.commanded_displacement[i])
@@ -306,7 +345,10 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         return out
 
     def _scenario_info(self) -> dict:
-        return {"case": self.case}
+        info = {"case": self.case}
+        if self.surface is not None:
+            info["contact_force"] = self.robot.contact_force()
+        return info
 
     def _render_camera(self):
         return "overview"

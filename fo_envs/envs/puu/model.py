@@ -75,6 +75,55 @@ class PuuParams:
 
 ACTUATED_JOINTS = ("q_1", "q_2", "q_3")
 
+#: the tool: a sphere of radius TOOL_RADIUS fixed TOOL_OFFSET below the platform centre (m)
+TOOL_OFFSET = 0.05
+TOOL_RADIUS = 0.01
+
+
+@dataclass(frozen=True)
+class ContactSurface:
+    """An environment surface the platform's tool presses on (beyond the paper, issue item 4).
+
+    A plate of ``mass`` on a spring-damper along its normal: stiffness ``stiffness`` (N/m)
+    and ``damping`` (N s/m) model the environment's compliance. Its top face passes
+    through ``point`` (m, world) at rest, with unit ``normal`` pointing towards the robot
+    (tilted if not +z). The tool-plate contact itself is stiff and frictionless.
+    """
+
+    stiffness: float = 5e4  # N/m
+    damping: float = 50.0  # N s/m
+    point: tuple[float, float, float] = (0.0, 0.0, 0.53)  # m
+    normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    mass: float = 0.2  # kg, the moving part of the environment (gravity-compensated)
+
+    def unit_normal(self) -> np.ndarray:
+        n = np.asarray(self.normal, dtype=float)
+        if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
+            raise ValueError(f"surface normal must be a finite non-zero 3-vector, got {self.normal!r}")
+        return n / np.linalg.norm(n)
+
+    def validate(self) -> None:
+        for name in ("stiffness", "mass"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v <= 0:
+                raise ValueError(f"surface {name} must be finite and > 0, got {v!r}")
+        if not np.isfinite(self.damping) or self.damping < 0:
+            raise ValueError(f"surface damping must be finite and >= 0, got {self.damping!r}")
+        if not np.all(np.isfinite(self.point)) or len(self.point) != 3:
+            raise ValueError(f"surface point must be a finite 3-vector (m), got {self.point!r}")
+        self.unit_normal()
+
+
+def _quat_z_to(n: np.ndarray) -> np.ndarray:
+    """Quaternion (w, x, y, z) rotating +z onto the unit vector n."""
+    z = np.array([0.0, 0.0, 1.0])
+    c = float(z @ n)
+    if c < -1 + 1e-12:
+        return np.array([0.0, 1.0, 0.0, 0.0])
+    axis = np.cross(z, n)
+    q = np.array([1.0 + c, *axis])
+    return q / np.linalg.norm(q)
+
 
 def _fmt(v) -> str:
     return " ".join(f"{float(x):.12g}" for x in np.ravel(v))
@@ -85,9 +134,15 @@ def write_xml(path: Path = XML_PATH) -> None:
     Path(path).write_text(build_xml())
 
 
-def build_xml(params: PuuParams | None = None, physics_dt: float = 0.0005) -> str:
-    """The MJCF of the robot at the reference pose p = (0, 0, z_home), all qpos = 0 there."""
+def build_xml(params: PuuParams | None = None, physics_dt: float = 0.0005,
+              surface: ContactSurface | None = None) -> str:
+    """The MJCF of the robot at the reference pose p = (0, 0, z_home), all qpos = 0 there.
+
+    With ``surface``, the platform carries a tool and the world a compliant plate.
+    """
     p = params or PuuParams()
+    if surface is not None:
+        surface.validate()
     if p.leg_model not in LEG_MODELS:
         raise ValueError(f"unknown leg_model {p.leg_model!r}; valid: {LEG_MODELS}")
     u = p.u
@@ -164,6 +219,12 @@ def build_xml(params: PuuParams | None = None, physics_dt: float = 0.0005) -> st
                 ' rgba="0.8 0.2 0.2 1"/>',
                 f'          <site name="platform_centre" pos="{_fmt(-p.r * u[0])}" size="0.01"'
                 ' rgba="1 1 0 1"/>',
+                *([] if surface is None else [
+                    f'          <geom name="tool" type="sphere" size="{TOOL_RADIUS}"'
+                    f' pos="{_fmt(-p.r * u[0] - TOOL_OFFSET * ez)}" contype="2" conaffinity="2"'
+                    f' condim="1" solref="{2 * physics_dt:.12g} 1" solimp="0.99 0.999 0.0001 0.5 2"'
+                    ' rgba="0.1 0.1 0.1 1"/>',
+                ]),
                 "        </body>",
             ]
         else:
@@ -176,6 +237,20 @@ def build_xml(params: PuuParams | None = None, physics_dt: float = 0.0005) -> st
             ]
             cross_bodies.append(n)
         lines += ["      </body>", "    </body>"]
+    if surface is not None:
+        n = surface.unit_normal()
+        half = 0.01
+        lines += [
+            f'    <body name="surface" pos="{_fmt(np.asarray(surface.point) - half * n)}"'
+            f' quat="{_fmt(_quat_z_to(n))}" gravcomp="1">',
+            f'      <joint name="surface_slide" type="slide" axis="0 0 1"'
+            f' stiffness="{surface.stiffness:.12g}" damping="{surface.damping:.12g}" springref="0"/>',
+            f'      <inertial pos="0 0 0" mass="{surface.mass:.12g}" diaginertia="0.01 0.01 0.01"/>',
+            f'      <geom name="surface" type="box" size="0.3 0.3 {half}" contype="2" conaffinity="2"'
+            f' condim="1" solref="{2 * physics_dt:.12g} 1" solimp="0.99 0.999 0.0001 0.5 2"'
+            ' rgba="0.4 0.7 0.4 1"/>',
+            "    </body>",
+        ]
     lines.append("  </worldbody>")
     lines.append("  <equality>")
     for n in cross_bodies:
@@ -195,10 +270,12 @@ class PuuRobot:
     coordinates x = [x, y, z] of the platform centre O' (m); motor forces tau (N, +z).
     """
 
-    def __init__(self, params: PuuParams | None = None, physics_dt: float = 0.0005):
+    def __init__(self, params: PuuParams | None = None, physics_dt: float = 0.0005,
+                 surface: ContactSurface | None = None):
         self.params = params or PuuParams()
+        self.surface = surface
         # built from the parameters (puu.xml is the default model, written by ``write_xml``)
-        self.model = mujoco.MjModel.from_xml_string(build_xml(self.params, physics_dt))
+        self.model = mujoco.MjModel.from_xml_string(build_xml(self.params, physics_dt, surface))
         self.data = mujoco.MjData(self.model)
         p = self.params
         self._sign = -1.0 if p.sliders_above else 1.0
@@ -210,7 +287,12 @@ class PuuRobot:
         self._site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "platform_centre")
         self.platform_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "platform")
         self._u = p.u
-        self._c = p.rho * self._u[:, :2]  # (3, 2): horizontal centres of the legs' spheres
+        self._c = p.rho * self._u[:, :2]
+        if surface is not None:
+            self._tool = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "tool")
+            jid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, "surface_slide")
+            self._q_surface = self.model.jnt_qposadr[jid]
+            self._v_surface = self.model.jnt_dofadr[jid]  # (3, 2): horizontal centres of the legs' spheres
 
     # ---- analytic model (Section 4, eq. 7) --------------------------------------
     def _s(self, x) -> np.ndarray:
@@ -335,7 +417,30 @@ class PuuRobot:
 
     def loop_closure_error(self) -> float:
         """Largest weld violation (m or rad) of the two closing constraints."""
-        return float(np.abs(self.data.efc_pos).max()) if self.data.nefc else 0.0
+        eq = self.data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+        return float(np.abs(self.data.efc_pos[eq]).max()) if eq.any() else 0.0
+
+    def contact_force(self) -> np.ndarray:
+        """Force (N, world frame) the surface exerts on the platform's tool; zero without contact."""
+        f = np.zeros(3)
+        if self.surface is None:
+            return f
+        d = self.data
+        res = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if self._tool not in (c.geom1, c.geom2):
+                continue
+            mujoco.mj_contactForce(self.model, d, i, res)
+            normal = c.frame[:3]  # from geom1 to geom2; the force is on geom2
+            f += (res[0] if c.geom2 == self._tool else -res[0]) * normal
+        return f
+
+    def surface_displacement(self) -> float:
+        """How far the plate has been pushed in along its normal (m); 0 without a surface."""
+        if self.surface is None:
+            return 0.0
+        return float(-self.data.qpos[self._q_surface])
 
     def apply_force(self, f) -> None:
         """A constant external force (N, world frame) on the platform centre."""

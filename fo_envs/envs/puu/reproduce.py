@@ -132,6 +132,24 @@ def steady_states(**env_kwargs) -> list[dict]:
     return rows
 
 
+def contact_rows(**env_kwargs) -> list[dict]:
+    """Beyond the paper: pressing on a 5e4 N/m surface (case "contact", comparison II).
+
+    The reference goes 5 cm down, the surface is 2 cm below the tool, k_z = 1e3 N/m; the
+    reference column is the force the commanded impedance gives at the measured position,
+    n . K (x - x_d), averaged over the end of the hold.
+    """
+    rows = []
+    for ctrl in ("kd", "kdhd", "kdhdc"):
+        m, _ = run_episode(ctrl, case="contact", comparison="II", metrics_every_substep=False, **env_kwargs)
+        ref = m["contact_force_impedance_hold"]
+        rows.append(dict(case=f"contact {ctrl.upper()}", quantity="contact_force_hold", unit="N",
+                         paper=ref, ours=m["contact_force_hold"], diff_pct=_pct(m["contact_force_hold"], ref),
+                         reference="n . K (x - x_d) (commanded impedance)",
+                         contact_force_max=m["contact_force_max"]))
+    return rows
+
+
 def _print(rows, avg_paper_table, avg_ours, ss):
     print("Table 3 (case A), paper beside ours; forces in N, E_tot in N^2 s, errors in mm, IAE in mm s,")
     print("settling time to within 2 % (2 mm) after phase 1, in s")
@@ -203,15 +221,21 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
     """Table 3 beside the paper's, the averages and cases B/C; unless ``quick``, also PNGs."""
     rows, ours = table_3(quick=quick, **env_kwargs)
     ss = steady_states(**env_kwargs)
+    contact = contact_rows(**env_kwargs)
     paper_keys = [k for k in PAPER_TABLE_3 if k in ours]
     avg_paper_table = averages({k: PAPER_TABLE_3[k] for k in paper_keys})
     avg_ours = averages(ours)
     result: dict = {
-        "scenario": "puu", "rows": rows + ss,
+        "scenario": "puu", "rows": rows + ss + contact,
         "averages": {"paper_text": PAPER_AVERAGES, "paper_table": avg_paper_table, "ours": avg_ours},
     }
     if not as_json:
         _print(rows, avg_paper_table, avg_ours, ss)
+        print("\nBeyond the paper: pressing on a compliant surface (5e4 N/m), comparison II, force (N)")
+        print(f"{'case':14s} {'impedance':>10s} {'ours':>10s} {'diff %':>8s} {'peak':>8s}")
+        for r in contact:
+            print(f"{r['case']:14s} {r['paper']:10.3f} {r['ours']:10.3f} {r['diff_pct']:8.2f} "
+                  f"{r['contact_force_max']:8.1f}")
     if not quick:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)

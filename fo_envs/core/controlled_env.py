@@ -175,6 +175,19 @@ class ControlledEnv(gym.Env):
             info["metrics"] = self._scenario_metrics()
         return obs, float(sum(terms.values())), bool(terminated), bool(truncated), info
 
+    def classical_episode(self, seed: int | None = 0) -> dict:
+        """Run one whole episode with the zero residual (the classical controller) and return
+        its metrics, with ``diverged`` true if it diverged or terminated early. Residual mode only."""
+        if self.action_mode != "residual":
+            raise ValueError("classical_episode needs action_mode='residual' (the zero residual)")
+        self.reset(seed=seed)
+        zero = np.zeros(self.action_space.shape)
+        while True:
+            _, _, terminated, truncated, info = self.step(zero)
+            if terminated or truncated:
+                break
+        return {**info["metrics"], "diverged": bool(info["diverged"] or terminated)}
+
     _BAD_STATE_WARNINGS = np.array([
         int(mujoco.mjtWarning.mjWARN_BADQACC),
         int(mujoco.mjtWarning.mjWARN_BADQVEL),

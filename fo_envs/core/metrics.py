@@ -105,9 +105,16 @@ class EpisodeMetrics:
         for i, name in enumerate(self.error_names):
             out[f"e_{name}_max"] = float(ae[:, i].max()) if len(t) else 0.0
             out[f"e_{name}_mean"] = float(ae[:, i].mean()) if len(t) else 0.0
+            out[f"iae_{name}"] = float(ae[:, i].sum() * dt)
         for i, name in enumerate(self.effort_names):
             out[f"{name}_max"] = float(au[:, i].max()) if len(t) else 0.0
         if settle_band is not None:
             times = [settling_time(t, e, a, settle_band, b) for a, b in settle_windows]
             out["settling_time"] = float(np.max(times)) if times else float("nan")
         return out
+
+    def settling_times(self, name: str, windows: Sequence[tuple[float, float]], band: float) -> list[float]:
+        """Settling time of error channel ``name`` alone into ``band`` in each (start, end) window."""
+        t, e, _ = self.arrays()
+        i = self.error_names.index(name)
+        return [settling_time(t, e[:, i], a, band, b) for a, b in windows]

@@ -15,11 +15,19 @@ def trapezoidal_velocity_profile(s_total: float, t_mov: float, alpha: float, t: 
     ``(1 - 2 alpha) t_mov``, constant deceleration for ``alpha * t_mov``: the
     "s-curve" of the SCARA paper (Section 4), whose velocity is a trapezoid.
     Peak velocity s / ((1 - alpha) t_mov), acceleration that / (alpha t_mov).
+    ``alpha = 0`` is the constant-velocity ramp (velocity steps at both ends, taken
+    right-continuous; the impulsive acceleration is reported as 0), as in the 3-PUU paper.
     """
-    if not 0.0 < alpha <= 0.5:
-        raise ValueError(f"alpha must be in (0, 0.5], got {alpha!r}")
+    if not 0.0 <= alpha <= 0.5:
+        raise ValueError(f"alpha must be in [0, 0.5], got {alpha!r}")
     if t_mov <= 0:
         raise ValueError(f"t_mov must be > 0, got {t_mov!r}")
+    if alpha == 0.0:
+        if t < 0.0:
+            return 0.0, 0.0, 0.0
+        if t < t_mov:
+            return s_total * t / t_mov, s_total / t_mov, 0.0
+        return s_total, 0.0, 0.0
     ta = alpha * t_mov
     v = s_total / ((1.0 - alpha) * t_mov)
     a = v / ta

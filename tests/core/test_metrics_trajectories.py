@@ -16,6 +16,14 @@ def test_trapezoid_matches_paper_numbers():
     assert np.trapezoid(prof[:, 1], ts) == pytest.approx(0.15, rel=1e-5)
 
 
+def test_alpha_zero_is_a_constant_velocity_ramp():
+    # the 3-PUU paper's reference: velocity steps, right-continuous
+    assert trapezoidal_velocity_profile(0.1, 0.5, 0.0, 0.0) == (0.0, 0.2, 0.0)
+    assert trapezoidal_velocity_profile(0.1, 0.5, 0.0, 0.25) == pytest.approx((0.05, 0.2, 0.0))
+    assert trapezoidal_velocity_profile(0.1, 0.5, 0.0, 0.5) == (0.1, 0.0, 0.0)
+    assert trapezoidal_velocity_profile(0.1, 0.5, 0.0, -0.1) == (0.0, 0.0, 0.0)
+
+
 def test_go_return_setpoint_phases():
     x0 = np.array([0.5, 0.0, 0.5, 0.0])
     disp = [np.array([0.1, 0, 0, 0]), np.array([0, 0, -0.1, 0])]
@@ -34,6 +42,8 @@ def test_go_return_setpoint_phases():
 def test_bad_profile_input():
     with pytest.raises(ValueError, match="alpha"):
         trapezoidal_velocity_profile(1.0, 0.3, 0.7, 0.1)
+    with pytest.raises(ValueError, match="alpha"):
+        trapezoidal_velocity_profile(1.0, 0.3, -0.1, 0.1)
     with pytest.raises(ValueError, match="t_mov"):
         trapezoidal_velocity_profile(1.0, 0.0, 0.2, 0.1)
 
@@ -49,6 +59,7 @@ def test_metrics_closed_forms():
     assert s["ice"] == pytest.approx(9.0)
     assert s["e_x_max"] == pytest.approx(0.002)
     assert s["e_y_mean"] == pytest.approx(0.001)
+    assert s["iae_x"] == pytest.approx(0.002) and s["iae_y"] == pytest.approx(0.001)
     assert s["tau_1_max"] == pytest.approx(3.0)
     assert s["effort_max"] == pytest.approx(3.0)
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from gymnasium.utils import EzPickle
 
@@ -16,7 +14,8 @@ from fo_envs.controllers.cartesian import (
     rotation_z,
 )
 from fo_envs.core.controlled_env import ControlledEnv
-from fo_envs.core.metrics import EpisodeMetrics, settling_time
+from fo_envs.core.metrics import EpisodeMetrics
+from fo_envs.core.trajectories import GoReturnSetpoint
 from fo_envs.core.validation import check_choice
 from fo_envs.envs.puu.model import TOOL_OFFSET, TOOL_RADIUS, ContactSurface, PuuParams, PuuRobot
 
@@ -35,40 +34,6 @@ _DE_SCALE = 0.1  # m/s
 _HE_SCALE = 2e-2  # m s^-1/2
 _X_SCALE = 0.1  # m
 _XDOT_SCALE = 0.2  # m/s
-
-
-@dataclass(frozen=True)
-class RampGoReturn:
-    """Case A's reference (Section 5.2): constant velocity from x0 to x0 + dx in ``t_ramp``,
-    stop ``t_stop``, back in ``t_ramp``, stop ``t_stop``. Velocity steps at the corners
-    (the acceleration is impulsive there and reported as 0)."""
-
-    x0: np.ndarray
-    dx: np.ndarray
-    t_ramp: float
-    t_stop: float
-
-    @property
-    def duration(self) -> float:
-        return 2 * (self.t_ramp + self.t_stop)
-
-    def rest_windows(self) -> list[tuple[float, float]]:
-        """(end of the go ramp, start of the return) and (end of the return, end)."""
-        tr, ts = self.t_ramp, self.t_stop
-        return [(tr, tr + ts), (2 * tr + ts, self.duration)]
-
-    def __call__(self, t: float):
-        x0, dx = np.asarray(self.x0, dtype=float), np.asarray(self.dx, dtype=float)
-        tr, ts = self.t_ramp, self.t_stop
-        if t < 0:
-            return x0.copy(), np.zeros(3)
-        if t < tr:
-            return x0 + dx * t / tr, dx / tr
-        if t < tr + ts:
-            return x0 + dx, np.zeros(3)
-        if t < 2 * tr + ts:
-            return x0 + dx * (1.0 - (t - tr - ts) / tr), -dx / tr
-        return x0.copy(), np.zeros(3)
 
 
 class PuuContactEnv(ControlledEnv, EzPickle):
@@ -215,10 +180,10 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         if case in ("A", "contact"):
             if displacement is None:
                 displacement = (0.1, 0.1, 0.1) if case == "A" else (0.0, 0.0, -0.05)
-            self.reference = RampGoReturn(x0, np.asarray(displacement, float), t_ramp, t_stop)
+            self.reference = GoReturnSetpoint(x0, [np.asarray(displacement, float)], t_ramp, t_stop, 0.0)
             total = self.reference.duration if duration is None else float(duration)
         else:
-            self.reference = RampGoReturn(x0, np.zeros(3), t_ramp, t_stop)
+            self.reference = GoReturnSetpoint(x0, [np.zeros(3)], t_ramp, t_stop, 0.0)
             total = 3.0 if duration is None else float(duration)
         if not np.isfinite(total) or total <= 0:
             raise ValueError(f"duration must be finite and > 0 s, got {duration!r}")
@@ -264,7 +229,7 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         q, qdot = self.robot.slider_positions(), self.robot.slider_velocities()
         x = self.robot.forward_kinematics(q)
         jac_inv = np.linalg.inv(self.robot.jacobian(x))  # dx/dq: J_p^-T = (J_p^-1)^T
-        x_d, v_d = self.reference(self.time)
+        x_d, v_d, _ = self.reference(self.time)
         self._x, self._xdot = x, jac_inv @ qdot
         self._e = x_d - x
         self._de = v_d - self._xdot
@@ -311,16 +276,14 @@ class PuuContactEnv(ControlledEnv, EzPickle):
 
     def _scenario_metrics(self) -> dict:
         """Table 3's indices per axis and actuator, plus the steady-state displacement."""
-        band = 0.02 * float(np.abs(self.reference.dx).max()) if self.case == "A" else None
+        band = 0.02 * float(np.abs(self.reference.displacements[0]).max()) if self.case == "A" else None
         windows = self.reference.rest_windows() if self.case == "A" else ()
         out = self.metrics.summary(settle_windows=windows, settle_band=band)
         t, e, _ = self.metrics.arrays()
-        dt = self.metrics.dt
         out["e_tot"] = out["ice"]  # eq. 23
-        for i, c in enumerate(AXES):
-            out[f"iae_{c}"] = float(np.abs(e[:, i]).sum() * dt)
-            if band is not None:  # Table 3: after phase 1, per axis
-                ts = [settling_time(t, e[:, i], a, band, b) for a, b in windows]
+        if band is not None:  # Table 3: after phase 1, per axis
+            for c in AXES:
+                ts = self.metrics.settling_times(c, windows, band)
                 out[f"t_s_{c}"], out[f"t_s_{c}_return"] = float(ts[0]), float(ts[1])
         # steady state: mean displacement from the reference over the last 10 % of the episode
         n_tail = max(1, len(t) // 10)
@@ -330,7 +293,7 @@ class PuuContactEnv(ControlledEnv, EzPickle):
             n = self.surface.unit_normal()
             out["contact_force_max"] = float(np.linalg.norm(fc, axis=1).max()) if len(fc) else 0.0
             # end of the hold (last 10 % of the first stop): force against the impedance's
-            tr, ts = self.reference.t_ramp, self.reference.t_stop
+            tr, ts = self.reference.t_mov, self.reference.t_stop
             hold = (t >= tr + 0.9 * ts) & (t < tr + ts)
             if hold.any():
                 pos = np.array(self._pos)[hold]

@@ -63,15 +63,7 @@ def run_episode(controller: str, **env_kwargs) -> tuple[dict, PuuContactEnv]:
     kw = dict(metrics_every_substep=True)
     kw.update(env_kwargs)
     env = PuuContactEnv(controller=controller, **kw)
-    env.reset(seed=0)
-    zero = np.zeros(3)
-    while True:
-        _, _, term, trunc, info = env.step(zero)
-        if term or trunc:
-            break
-    m = dict(info["metrics"])
-    m["diverged"] = bool(info["diverged"] or term)
-    return m, env
+    return env.classical_episode(), env
 
 
 def _pct(a: float, b: float) -> float:

@@ -57,16 +57,7 @@ def run_case(controller: str, d_xyz: float, hd_xyz: float, **env_kwargs) -> dict
     """One episode of the paper's motion with zero residual; returns the metrics (SI)."""
     kw = dict(metrics_every_substep=True, max_tracking_error=1.0)
     kw.update(env_kwargs)
-    env = ScaraTrackingEnv(controller=controller, d_xyz=d_xyz, hd_xyz=hd_xyz, **kw)
-    env.reset(seed=0)
-    zero = np.zeros(4)
-    while True:
-        _, _, term, trunc, info = env.step(zero)
-        if term or trunc:
-            break
-    m = dict(info["metrics"])
-    m["diverged"] = bool(info["diverged"] or term)
-    return m
+    return ScaraTrackingEnv(controller=controller, d_xyz=d_xyz, hd_xyz=hd_xyz, **kw).classical_episode()
 
 
 def _pct(a: float, b: float) -> float:

@@ -16,6 +16,11 @@ from collections.abc import Sequence
 import numpy as np
 
 
+def percent_change(value: float, reference: float) -> float:
+    """100 (value - reference) / reference; nan for a zero reference (reproduction tables)."""
+    return 100.0 * (value - reference) / reference if reference != 0 else float("nan")
+
+
 def settling_time(
     t: np.ndarray, err: np.ndarray, t_start: float, band: float, t_end: float = np.inf
 ) -> float:

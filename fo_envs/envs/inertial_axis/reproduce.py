@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from fo_envs.controllers.pdd import OVERSHOOT_TOL, SETTLING_BAND, TABLE_I, step_response, tune_xi
+from fo_envs.core.metrics import percent_change
 from fo_envs.envs.inertial_axis.env import InertialAxisEnv
 
 #: Section 2: "lower remarkably the settling time to within 2%, up to about -40%"
@@ -36,16 +37,8 @@ def env_episode(gain_set: int, xi: float | None = None, **env_kwargs) -> dict:
     controller = "pd" if gain_set == 0 else "pdd"
     kw = dict(metrics_every_substep=True, duration=2.0)
     kw.update(env_kwargs)
-    env = InertialAxisEnv(controller=controller, gain_set=gain_set, xi=xi, **kw)
-    env.reset(seed=0)
-    while True:
-        _, _, term, trunc, info = env.step(np.zeros(1))
-        if term or trunc:
-            return info["metrics"]
+    return InertialAxisEnv(controller=controller, gain_set=gain_set, xi=xi, **kw).classical_episode()
 
-
-def _pct(a: float, b: float) -> float:
-    return 100.0 * (a - b) / b if b != 0 else float("nan")
 
 
 def table_i(wn_t: float, sigma: float, tol: float = OVERSHOOT_TOL) -> list[dict]:
@@ -54,7 +47,7 @@ def table_i(wn_t: float, sigma: float, tol: float = OVERSHOOT_TOL) -> list[dict]
     xis = {g: tune_xi(gamma, wn_t, sigma, tol=tol) for g, (_, gamma) in TABLE_I.items()}
     for g, (xi_paper, gamma) in TABLE_I.items():
         rows.append(dict(case=f"set {g}", quantity="xi", unit="1", paper=xi_paper, ours=xis[g],
-                         diff_pct=_pct(xis[g], xi_paper), gamma=gamma))
+                         diff_pct=percent_change(xis[g], xi_paper), gamma=gamma))
     ts = {}
     for g in TABLE_I:
         m_paper = env_episode(g)  # Table I's printed xi
@@ -67,10 +60,10 @@ def table_i(wn_t: float, sigma: float, tol: float = OVERSHOOT_TOL) -> list[dict]
                          ours=m_ours["settling_time"], diff_pct=float("nan"),
                          overshoot_pct=m_ours["overshoot_pct"], effort_max=m_ours["effort_max"]))
     for i, label in ((0, "printed xi"), (1, "tuned xi")):
-        red = _pct(ts[4][i], ts[0][i])
+        red = percent_change(ts[4][i], ts[0][i])
         rows.append(dict(case="set 4 vs set 0", quantity=f"settling_time change ({label})", unit="%",
                          paper=PAPER_SETTLING_REDUCTION_PCT, ours=red,
-                         diff_pct=_pct(red, PAPER_SETTLING_REDUCTION_PCT)))
+                         diff_pct=percent_change(red, PAPER_SETTLING_REDUCTION_PCT)))
     return rows
 
 
@@ -94,7 +87,7 @@ def maps(wn_ts=MAP_WN_T, sigmas=MAP_SIGMA, tol: float = OVERSHOOT_TOL, progress:
             xi[i, j, g] = tune_xi(gamma, wn_ts[i], sigmas[j], tol=tol)
         if np.isfinite(xi[i, j, [0, 4]]).all():
             ts = step_response(xi[i, j, [0, 4]], [0.0, TABLE_I[4][1]], wn_ts[i], sigmas[j]).settling_time()
-            red[i, j] = _pct(ts[1], ts[0])
+            red[i, j] = percent_change(ts[1], ts[0])
     rms = 100.0 * np.sqrt(np.nanmean((xi / paper - 1.0) ** 2, axis=2))
     no_sat = [tune_xi(gamma, 0.05, None, tol=tol) for _, gamma in TABLE_I.values()]
     return {"wn_t": list(wn_ts), "sigma": list(sigmas), "xi": xi.tolist(), "rms_dev_pct": rms.tolist(),

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from fo_envs.core.fractional import gl_weight_sum
+from fo_envs.core.metrics import percent_change
 from fo_envs.envs.puu.env import PuuContactEnv
 
 #: Table 3 quantities: name -> (metrics key, unit, factor from SI)
@@ -66,9 +67,6 @@ def run_episode(controller: str, **env_kwargs) -> tuple[dict, PuuContactEnv]:
     return env.classical_episode(), env
 
 
-def _pct(a: float, b: float) -> float:
-    return 100.0 * (a - b) / b if b != 0 else float("nan")
-
 
 def table_3(quick: bool = False, **env_kwargs) -> tuple[list[dict], dict]:
     """Table 3's rows beside the paper's; ``quick``: the t_ramp = 1 s rows of comparison I only."""
@@ -82,7 +80,7 @@ def table_3(quick: bool = False, **env_kwargs) -> tuple[list[dict], dict]:
             ours[(cmp_, t_ramp, ctrl)][q] = val
             paper = PAPER_TABLE_3[(cmp_, t_ramp, ctrl)][q]
             row = dict(case=_label(cmp_, t_ramp, ctrl), quantity=q, unit=unit, paper=paper, ours=val,
-                       diff_pct=_pct(val, paper))
+                       diff_pct=percent_change(val, paper))
             note = NOTES.get((f"{t_ramp:g}", ctrl))
             if note:
                 row["note"] = note
@@ -95,7 +93,7 @@ def averages(table: dict) -> dict:
     out = {}
     pairs = [(k, (k[0], k[1], "KDHD")) for k in table if k[2] == "KD" and (k[0], k[1], "KDHD") in table]
     for g, qs in _AVG_GROUPS.items():
-        vals = [_pct(table[b][q], table[a][q]) for a, b in pairs for q in qs]
+        vals = [percent_change(table[b][q], table[a][q]) for a, b in pairs for q in qs]
         out[g] = float(np.mean(vals)) if vals else float("nan")
     return out
 
@@ -119,7 +117,8 @@ def steady_states(**env_kwargs) -> list[dict]:
             for i, c in enumerate("xyz"):
                 ours = float("nan") if m["diverged"] else m[f"x_ss_{c}"] * 1e3
                 rows.append(dict(case=f"{case} {ctrl.upper()}", quantity=f"x_ss_{c}", unit="mm",
-                                 paper=float(ref[i] * 1e3), ours=ours, diff_pct=_pct(ours, ref[i] * 1e3),
+                                 paper=float(ref[i] * 1e3), ours=ours,
+                                 diff_pct=percent_change(ours, ref[i] * 1e3),
                                  reference=what, commanded_mm=float(env.commanded_displacement[i] * 1e3)))
     return rows
 
@@ -136,7 +135,8 @@ def contact_rows(**env_kwargs) -> list[dict]:
         m, _ = run_episode(ctrl, case="contact", comparison="II", metrics_every_substep=False, **env_kwargs)
         ref = m["contact_force_impedance_hold"]
         rows.append(dict(case=f"contact {ctrl.upper()}", quantity="contact_force_hold", unit="N",
-                         paper=ref, ours=m["contact_force_hold"], diff_pct=_pct(m["contact_force_hold"], ref),
+                         paper=ref, ours=m["contact_force_hold"],
+                         diff_pct=percent_change(m["contact_force_hold"], ref),
                          reference="n . K (x - x_d) (commanded impedance)",
                          contact_force_max=m["contact_force_max"]))
     return rows

@@ -18,6 +18,7 @@ from fo_envs.controllers.cartesian import (
     SCARA_K_XYZ_PRINTED,
     scara_gains,
 )
+from fo_envs.core.metrics import percent_change
 from fo_envs.envs.scara.env import ScaraTrackingEnv
 from fo_envs.envs.scara.stability import LOOP_DERIVATIVES, cartesian_mass, spectral_radius
 
@@ -60,9 +61,6 @@ def run_case(controller: str, d_xyz: float, hd_xyz: float, **env_kwargs) -> dict
     return ScaraTrackingEnv(controller=controller, d_xyz=d_xyz, hd_xyz=hd_xyz, **kw).classical_episode()
 
 
-def _pct(a: float, b: float) -> float:
-    return 100.0 * (a - b) / b if b != 0 else float("nan")
-
 
 def table_2(**env_kwargs) -> list[dict]:
     """Table 2's rows: the paper's value, ours and the difference; and, as the paper's own
@@ -80,9 +78,10 @@ def table_2(**env_kwargs) -> list[dict]:
             ours_by_case[case][q] = ours
             paper = PAPER_TABLE_2[case][q]
             rows.append(dict(
-                case=case, quantity=q, unit=unit, paper=paper, ours=ours, diff_pct=_pct(ours, paper),
-                paper_vs_kd_pct=_pct(paper, PAPER_TABLE_2["KD"][q]),
-                ours_vs_kd_pct=_pct(ours, ours_by_case["KD"][q]), diverged=m["diverged"],
+                case=case, quantity=q, unit=unit, paper=paper, ours=ours,
+                diff_pct=percent_change(ours, paper),
+                paper_vs_kd_pct=percent_change(paper, PAPER_TABLE_2["KD"][q]),
+                ours_vs_kd_pct=percent_change(ours, ours_by_case["KD"][q]), diverged=m["diverged"],
             ))
     return rows
 

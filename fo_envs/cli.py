@@ -121,8 +121,13 @@ def cmd_train(args, parser) -> int:
               f"(pip install -e '.[train]'): {exc}", file=sys.stderr)
         return 1
     extra = {} if args.eval_freq is None else {"eval_freq": args.eval_freq}
-    path = train(args.env_id, algo=args.algo, base=base, steps=args.steps, seed=args.seed,
-                 out_dir=args.out, env_kwargs=None, progress=True, command=args.command_line, **extra)
+    kwargs = _env_kwargs(parser, args.env_kwarg) or None
+    try:
+        path = train(args.env_id, algo=args.algo, base=base, steps=args.steps, seed=args.seed,
+                     out_dir=args.out, env_kwargs=kwargs, progress=True, command=args.command_line,
+                     **extra)
+    except ValueError as exc:
+        parser.error(str(exc))
     print(f"saved {path}")
     return 0
 
@@ -185,6 +190,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs/agents", metavar="DIR", help="default: runs/agents")
     p.add_argument("--eval-freq", type=int, default=None, metavar="STEPS",
                    help="evaluate every STEPS steps and keep best_model.zip")
+    p.add_argument("--env-kwarg", action="append", metavar="KEY=VALUE",
+                   help="env keyword argument for training (recorded in the model's sidecar), repeatable")
     p.set_defaults(func=cmd_train, subparser=p)
 
     p = sub.add_parser("reproduce", help="run a paper's case; its numbers beside ours")

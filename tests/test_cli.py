@@ -116,3 +116,12 @@ def test_import_fo_envs_does_not_import_baselines_or_agents():
             "('baselines', 'agents', 'stable_baselines3') for m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+def test_train_passes_env_kwargs(monkeypatch, tmp_path):
+    calls = []
+    fake_train = lambda env_id, **kw: calls.append(kw) or tmp_path / "m.zip"  # noqa: E731
+    monkeypatch.setitem(sys.modules, "agents.train", types.SimpleNamespace(train=fake_train))
+    assert main(["train", ENV_ID, "--steps", "10", "--out", str(tmp_path),
+                 "--env-kwarg", "payload_mass=0.5", "--env-kwarg", "sensor_noise_std=1e-4"]) == 0
+    assert calls[0]["env_kwargs"] == {"payload_mass": 0.5, "sensor_noise_std": 1e-4}

@@ -95,7 +95,7 @@ def _fmt(x: float, spec: str = ".4g") -> str:
 def format_table(env_id: str, entries: list[dict[str, Any]]) -> str:
     """A plain-text table for one env."""
     header = ["policy", "episodes", "reward (mean ± std)", "ISE", "ICE",
-              "e_max (mm)", "effort_max"]
+              "e_max (SI)", "effort_max"]
     lines = []
     for e in entries:
         mark = " *" if e["mixed_env_kwargs"] else ""
@@ -106,7 +106,7 @@ def format_table(env_id: str, entries: list[dict[str, Any]]) -> str:
             f"{_fmt(e['reward_mean'], '.6g')} ± {_fmt(e['reward_std'], '.3g')}",
             _fmt(e["ise_mean"]),
             _fmt(e["ice_mean"]),
-            _fmt(e["e_max_mean"] * 1e3 if math.isfinite(e["e_max_mean"]) else e["e_max_mean"]),
+            _fmt(e["e_max_mean"]),  # the env's own unit (m, rad, ...)
             _fmt(e["effort_max_mean"]),
         ])
     widths = [max(len(str(c)) for c in col) for col in zip(header, *lines, strict=False)]

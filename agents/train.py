@@ -252,11 +252,15 @@ def _build_model(algo: str, env, hp: dict, seed: int):
     return model
 
 
-def reconstruct_command(env_id, algo, base, steps, seed, out_dir, eval_freq=None) -> str:
+def reconstruct_command(env_id, algo, base, steps, seed, out_dir, eval_freq=None, env_kwargs=None) -> str:
+    """The ``fo-envs train`` line equivalent to a ``train(...)`` call."""
     parts = ["fo-envs", "train", env_id, "--algo", algo, "--base", base, "--steps", str(steps),
              "--seed", str(seed), "--out", str(out_dir)]
     if eval_freq is not None:
         parts += ["--eval-freq", str(eval_freq)]
+    for key, value in (env_kwargs or {}).items():
+        if key not in ("controller", "action_mode"):  # set by --base and residual mode
+            parts += ["--env-kwarg", f"{key}={value!r}"]
     return shlex.join(parts)
 
 
@@ -336,7 +340,7 @@ def train_model(
         "steps": steps,
         "seed": seed,
         "command": command if command is not None else reconstruct_command(
-            env_id, algo, base, steps, seed, out_dir, eval_freq),
+            env_id, algo, base, steps, seed, out_dir, eval_freq, full_kwargs),
         "hyperparameters": {**hp, "policy": "MlpPolicy", "eval_freq": eval_freq},
         "versions": _versions(),
         "git_commit": commit,

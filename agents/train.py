@@ -252,12 +252,15 @@ def _build_model(algo: str, env, hp: dict, seed: int):
     return model
 
 
-def reconstruct_command(env_id, algo, base, steps, seed, out_dir, eval_freq=None, env_kwargs=None) -> str:
+def reconstruct_command(env_id, algo, base, steps, seed, out_dir, eval_freq=None, env_kwargs=None,
+                        reward_scale=None) -> str:
     """The ``fo-envs train`` line equivalent to a ``train(...)`` call."""
     parts = ["fo-envs", "train", env_id, "--algo", algo, "--base", base, "--steps", str(steps),
              "--seed", str(seed), "--out", str(out_dir)]
     if eval_freq is not None:
         parts += ["--eval-freq", str(eval_freq)]
+    if reward_scale is not None:
+        parts += ["--reward-scale", str(reward_scale)]
     for key, value in (env_kwargs or {}).items():
         if key not in ("controller", "action_mode"):  # set by --base and residual mode
             parts += ["--env-kwarg", f"{key}={value!r}"]
@@ -275,6 +278,7 @@ def train(
     progress: bool = True,
     command: str | None = None,
     eval_freq: int | None = None,
+    reward_scale: float | None = None,
 ) -> Path:
     """Train a residual ``algo`` agent on ``base`` in ``env_id``; return the path of the saved ``.zip``.
 
@@ -282,9 +286,12 @@ def train(
     ``action_mode="residual"`` are added; conflicting values raise ``ValueError``).
     ``command`` is recorded in the sidecar (default: the equivalent ``fo-envs train``
     line). ``eval_freq`` (steps) adds a deterministic evaluation episode every
-    ``eval_freq`` steps and keeps ``best_model.zip``.
+    ``eval_freq`` steps and keeps ``best_model.zip``. ``reward_scale`` overrides the
+    algorithm's default (100, sized for the SCARA's ~-3e-3 per-step reward): the learner
+    sees ``reward_scale * r``; pick it so that scaled per-step rewards are of order 0.1-1.
     """
-    return train_model(env_id, algo, base, steps, seed, out_dir, env_kwargs, progress, command, eval_freq)[1]
+    return train_model(env_id, algo, base, steps, seed, out_dir, env_kwargs, progress, command, eval_freq,
+                       reward_scale)[1]
 
 
 def train_model(
@@ -298,8 +305,11 @@ def train_model(
     progress: bool = True,
     command: str | None = None,
     eval_freq: int | None = None,
+    reward_scale: float | None = None,
 ):
     """As :func:`train`, but return ``(model, zip_path, sidecar)`` with the in-memory model."""
+    if reward_scale is not None and not (np.isfinite(reward_scale) and reward_scale > 0):
+        raise ValueError(f"reward_scale must be finite and > 0, got {reward_scale!r}")
     algo = algo.lower() if isinstance(algo, str) else algo
     full_kwargs = _check_inputs(env_id, algo, base, steps, seed, env_kwargs, eval_freq)
     steps, seed = int(steps), int(seed)
@@ -313,6 +323,8 @@ def train_model(
     out.mkdir(parents=True, exist_ok=True)
     name = model_name(env_id, algo, base, seed)
     hp = dict(DEFAULT_HYPERPARAMETERS[algo])
+    if reward_scale is not None:
+        hp["reward_scale"] = float(reward_scale)
 
     env = make_env(env_id, full_kwargs, str(out / "monitor.csv"), hp["reward_scale"])
     model = _build_model(algo, env, hp, seed)
@@ -340,7 +352,7 @@ def train_model(
         "steps": steps,
         "seed": seed,
         "command": command if command is not None else reconstruct_command(
-            env_id, algo, base, steps, seed, out_dir, eval_freq, full_kwargs),
+            env_id, algo, base, steps, seed, out_dir, eval_freq, full_kwargs, reward_scale),
         "hyperparameters": {**hp, "policy": "MlpPolicy", "eval_freq": eval_freq},
         "versions": _versions(),
         "git_commit": commit,

@@ -121,6 +121,8 @@ def cmd_train(args, parser) -> int:
               f"(pip install -e '.[train]'): {exc}", file=sys.stderr)
         return 1
     extra = {} if args.eval_freq is None else {"eval_freq": args.eval_freq}
+    if args.reward_scale is not None:
+        extra["reward_scale"] = args.reward_scale
     kwargs = _env_kwargs(parser, args.env_kwarg) or None
     try:
         path = train(args.env_id, algo=args.algo, base=base, steps=args.steps, seed=args.seed,
@@ -192,6 +194,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="evaluate every STEPS steps and keep best_model.zip")
     p.add_argument("--env-kwarg", action="append", metavar="KEY=VALUE",
                    help="env keyword argument for training (recorded in the model's sidecar), repeatable")
+    p.add_argument("--reward-scale", type=float, default=None, metavar="X",
+                   help="the learner sees X * reward (default: the algorithm's, 100)")
     p.set_defaults(func=cmd_train, subparser=p)
 
     p = sub.add_parser("reproduce", help="run a paper's case; its numbers beside ours")

@@ -125,3 +125,6 @@ def test_train_passes_env_kwargs(monkeypatch, tmp_path):
     assert main(["train", ENV_ID, "--steps", "10", "--out", str(tmp_path),
                  "--env-kwarg", "payload_mass=0.5", "--env-kwarg", "sensor_noise_std=1e-4"]) == 0
     assert calls[0]["env_kwargs"] == {"payload_mass": 0.5, "sensor_noise_std": 1e-4}
+    assert "reward_scale" not in calls[0]
+    assert main(["train", ENV_ID, "--steps", "10", "--out", str(tmp_path), "--reward-scale", "2.5"]) == 0
+    assert calls[1]["reward_scale"] == 2.5

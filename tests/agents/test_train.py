@@ -99,6 +99,8 @@ def test_train_returns_path_and_is_seeded(tmp_path):
         ({"env_kwargs": {"action_mode": "direct"}}, "valid: 'residual'"),
         ({"env_kwargs": {"controller": "kd"}}, "valid: 'kdhd'"),
         ({"eval_freq": 0}, "eval_freq"),
+        ({"reward_scale": 0.0}, "reward_scale"),
+        ({"reward_scale": float("nan")}, "reward_scale"),
     ],
 )
 def test_bad_input(tmp_path, kwargs, match):

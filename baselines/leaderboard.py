@@ -57,8 +57,22 @@ def _mean_std(values: Iterable[Any]) -> tuple[float, float]:
     return float(arr.mean()), float(arr.std())
 
 
+#: env kwargs that say which policy acts, not under which conditions
+_POLICY_KWARGS = ("controller", "action_mode")
+
+
+def board_name(row: dict[str, Any]) -> str:
+    """The board a row belongs to: its env id, plus the conditions it ran under (the env
+    kwargs other than the controller and action mode), so that only like is compared."""
+    cond = {k: v for k, v in (row.get("env_kwargs") or {}).items() if k not in _POLICY_KWARGS}
+    if not cond:
+        return row["env_id"]
+    return f"{row['env_id']} [" + ", ".join(f"{k}={v}" for k, v in sorted(cond.items())) + "]"
+
+
 def aggregate(rows: Iterable[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
-    """``{env_id: [entry, ...]}``, entries sorted by ``reward_mean`` descending.
+    """``{board: [entry, ...]}``, entries sorted by ``reward_mean`` descending. A board is
+    an env id plus the conditions of its rows (``board_name``).
 
     An entry has ``policy, policy_kind, episodes, reward_mean, reward_std,
     <metric>_mean, <metric>_std`` for each of ``METRICS``, ``diverged`` (count) and
@@ -66,7 +80,7 @@ def aggregate(rows: Iterable[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]
     """
     groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for row in rows:
-        groups[(row["env_id"], str(row["policy"]))].append(row)
+        groups[(board_name(row), str(row["policy"]))].append(row)
     table: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for (env_id, policy), rs in groups.items():
         entry: dict[str, Any] = {
@@ -125,8 +139,9 @@ def format_table(env_id: str, entries: list[dict[str, Any]]) -> str:
 
 
 def plot_path(directory: str | Path, env_id: str) -> Path:
-    """``<dir>/leaderboard_<name>.png``, ``<name>`` being the id without its namespace."""
-    name = env_id.split("/")[-1].replace("/", "_")
+    """``<dir>/leaderboard_<name>.png``, ``<name>`` being the board without the id's namespace."""
+    name = env_id.split("/", 1)[-1]
+    name = "".join(c if c.isalnum() or c in "-_." else "_" for c in name).strip("_")
     return Path(directory) / f"leaderboard_{name}.png"
 
 

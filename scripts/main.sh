@@ -13,10 +13,21 @@ python -c 'import fo_envs; [print(i, c) for i, s in fo_envs.ENVS.items() for c i
 while read -r env_id controller; do
   fo-envs eval "$env_id" --policy "$controller" --episodes "$EPISODES" --out "$OUT"
 done
-# every published agent: a model beside its JSON sidecar (which records its env and command)
+# every published agent (a model beside its JSON sidecar, which records its env, conditions and
+# command), and its base controller under the same conditions when they are not the default
 for sidecar in results/agents/*/*.json; do
   [ -e "$sidecar" ] || continue
-  env_id=$(python -c 'import json, sys; print(json.load(open(sys.argv[1]))["env_id"])' "$sidecar")
+  read -r env_id base conditions < <(python - "$sidecar" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+kw = {k: v for k, v in s["env_kwargs"].items() if k not in ("controller", "action_mode")}
+print(s["env_id"], s["base"], " ".join(f"--env-kwarg={k}={v!r}" for k, v in kw.items()))
+PY
+)
   fo-envs eval "$env_id" --policy "${sidecar%.json}.zip" --episodes "$EPISODES" --out "$OUT"
+  if [ -n "$conditions" ]; then
+    # shellcheck disable=SC2086
+    fo-envs eval "$env_id" --policy "$base" --episodes "$EPISODES" --out "$OUT" $conditions
+  fi
 done
 fo-envs leaderboard "$OUT" --plot

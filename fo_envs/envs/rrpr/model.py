@@ -1,0 +1,174 @@
+"""The RRPR SCARA of Bruzzone & Bozzini (Table II): MuJoCo model plus the analytic model.
+
+Internal coordinates q = [q1, q2, q3, q4] (q3 the prismatic quill, positive downwards, m),
+external x = [x, y, z, theta] of point E with theta = q1 + q2 + q4 (Section 3):
+
+    x = l1 cos q1 + l2 cos(q1 + q2),  y = l1 sin q1 + l2 sin(q1 + q2),
+    z = l0 - l3 - q3,                 theta = q1 + q2 + q4.
+
+The analytic kinematics, Jacobian, inverse kinematics, inertia matrix H(q) and gravity
+vector G(q) are public (the controllers and users build on them) and checked against
+MuJoCo in tests/envs/test_rrpr.py.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+XML_PATH = Path(__file__).with_name("rrpr.xml")
+JOINTS = ("q1", "q2", "q3", "q4")
+#: the stroke of the prismatic joint 3 (m); the paper gives none (docs/rrpr_scara.md)
+Q3_RANGE = (0.0, 0.8)
+
+
+@dataclass(frozen=True)
+class RrprParams:
+    """Table II of the paper (SI units)."""
+
+    l0: float = 1.0  # l0, length of link 0: height of links 1-2 (m)
+    l1: float = 0.5  # l1, length of link 1 (m)
+    l2: float = 0.5  # l2, length of link 2 (m)
+    l3: float = 0.1  # l3, length of link 4: joint 4 to point E (m)
+    lG1: float = 0.25  # l_G1 (m)
+    lG2: float = 0.25  # l_G2 (m)
+    m1: float = 20.0  # m1 (kg)
+    m2: float = 10.0  # m2 (kg)
+    m3: float = 3.5  # m3 (kg)
+    m4: float = 1.5  # m4 (kg)
+    IG1: float = 0.467  # I_G1, vertical axis (kg m^2)
+    IG2: float = 0.230  # I_G2 (kg m^2)
+    IG3: float = 0.010  # I_G3 (kg m^2)
+    IG4: float = 0.005  # I_G4 (kg m^2)
+    g: float = 9.81  # gravity (m/s^2)
+
+    def equivalent_inertias(self) -> np.ndarray:
+        """Section 4's constant inertias per actuator (kg m^2, kg for joint 3):
+        1: links 1-4 about axis 1 with q2 = q4 = 0; 2: links 2-4 about axis 2 (q4 = 0);
+        3: the translating mass m3 + m4; 4: link 4. Equal to H(q)'s diagonal at q2 = 0."""
+        m34 = self.m3 + self.m4
+        j2 = self.IG2 + self.m2 * self.lG2**2 + self.IG3 + self.IG4 + m34 * self.l2**2
+        j1 = (self.IG1 + self.m1 * self.lG1**2 + self.IG2 + self.m2 * (self.l1 + self.lG2) ** 2
+              + self.IG3 + self.IG4 + m34 * (self.l1 + self.l2) ** 2)
+        return np.array([j1, j2, m34, self.IG4])
+
+
+class RrprScara:
+    """MuJoCo wrapper with named accessors and the analytic model (dm_control's Physics role)."""
+
+    def __init__(self, params: RrprParams | None = None, xml_path: Path = XML_PATH):
+        self.params = params or RrprParams()
+        self.model = mujoco.MjModel.from_xml_path(str(xml_path))
+        self.data = mujoco.MjData(self.model)
+        jid = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINTS]
+        self._qadr = np.array([self.model.jnt_qposadr[j] for j in jid])
+        self._vadr = np.array([self.model.jnt_dofadr[j] for j in jid])
+        self._site_e = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "E")
+
+    # ---- analytic model -----------------------------------------------------------
+    def forward_kinematics(self, q) -> np.ndarray:
+        """x = [x, y, z, theta] of point E."""
+        p = self.params
+        q1, q2, q3, q4 = q
+        return np.array([
+            p.l1 * np.cos(q1) + p.l2 * np.cos(q1 + q2),
+            p.l1 * np.sin(q1) + p.l2 * np.sin(q1 + q2),
+            p.l0 - p.l3 - q3,
+            q1 + q2 + q4,
+        ])
+
+    def jacobian(self, q) -> np.ndarray:
+        """J(q) with xdot = J qdot."""
+        p = self.params
+        q1, q2 = q[0], q[1]
+        s1, c1 = np.sin(q1), np.cos(q1)
+        s12, c12 = np.sin(q1 + q2), np.cos(q1 + q2)
+        return np.array([
+            [-p.l1 * s1 - p.l2 * s12, -p.l2 * s12, 0.0, 0.0],
+            [p.l1 * c1 + p.l2 * c12, p.l2 * c12, 0.0, 0.0],
+            [0.0, 0.0, -1.0, 0.0],
+            [1.0, 1.0, 0.0, 1.0],
+        ])
+
+    def jacobian_determinant(self, q) -> float:
+        """det J = l1 l2 sin q2 (singular with the arm stretched or folded)."""
+        p = self.params
+        return float(-p.l1 * p.l2 * np.sin(q[1]))
+
+    def inverse_kinematics(self, x, elbow: float = 1.0) -> np.ndarray:
+        """q for external coordinates x; ``elbow`` = +1 for q2 > 0, -1 for q2 < 0."""
+        p = self.params
+        px, py, pz, th = x
+        c2 = (px * px + py * py - p.l1**2 - p.l2**2) / (2.0 * p.l1 * p.l2)
+        if abs(c2) > 1.0:
+            raise ValueError(f"(x, y) = ({px:.4g}, {py:.4g}) m is out of reach "
+                             f"(radius {np.hypot(px, py):.4g} m > l1 + l2 = {p.l1 + p.l2} m)")
+        q2 = np.sign(elbow) * np.arccos(c2)
+        q1 = np.arctan2(py, px) - np.arctan2(p.l2 * np.sin(q2), p.l1 + p.l2 * np.cos(q2))
+        q3 = p.l0 - p.l3 - pz
+        lo, hi = Q3_RANGE
+        if not lo <= q3 <= hi:
+            raise ValueError(f"z = {pz:.4g} m is outside the stroke: q3 = {q3:.4g} m not in [{lo}, {hi}] m")
+        return np.array([q1, q2, q3, th - q1 - q2])
+
+    def inertia_matrix(self, q) -> np.ndarray:
+        """H(q) (eq. 9): links 3 and 4 on the axis at the tip of link 2."""
+        p = self.params
+        c2 = np.cos(q[1])
+        m34 = p.m3 + p.m4
+        i34 = p.IG3 + p.IG4
+        h22 = p.IG2 + p.m2 * p.lG2**2 + i34 + m34 * p.l2**2
+        h12 = h22 + (p.m2 * p.lG2 + m34 * p.l2) * p.l1 * c2
+        h11 = (p.IG1 + p.m1 * p.lG1**2 + h22 + (p.m2 + m34) * p.l1**2
+               + 2.0 * (p.m2 * p.lG2 + m34 * p.l2) * p.l1 * c2)
+        h = np.zeros((4, 4))
+        h[0, 0], h[0, 1], h[1, 0], h[1, 1] = h11, h12, h12, h22
+        h[2, 2] = m34
+        h[0, 3] = h[3, 0] = h[1, 3] = h[3, 1] = h[3, 3] = p.IG4
+        return h
+
+    def gravity(self, q=None) -> np.ndarray:
+        """G(q) of eq. 9: only the quill is loaded, G3 = -(m3 + m4) g (q3 points down).
+        The exact compensation is tau = G(q)."""
+        p = self.params
+        return np.array([0.0, 0.0, -(p.m3 + p.m4) * p.g, 0.0])
+
+    # ---- MuJoCo accessors -----------------------------------------------------------
+    def joint_positions(self) -> np.ndarray:
+        return self.data.qpos[self._qadr].copy()
+
+    def joint_velocities(self) -> np.ndarray:
+        return self.data.qvel[self._vadr].copy()
+
+    def set_joint_state(self, q, qdot=(0.0, 0.0, 0.0, 0.0)) -> None:
+        self.data.qpos[self._qadr] = np.asarray(q, dtype=float)
+        self.data.qvel[self._vadr] = np.asarray(qdot, dtype=float)
+        mujoco.mj_forward(self.model, self.data)
+
+    def end_effector(self) -> np.ndarray:
+        """[x, y, z, theta] of point E as MuJoCo places it (site ``E``)."""
+        pos = self.data.site_xpos[self._site_e]
+        xmat = self.data.site_xmat[self._site_e]
+        return np.array([pos[0], pos[1], pos[2], np.arctan2(xmat[3], xmat[0])])
+
+    def end_effector_position(self) -> np.ndarray:
+        return self.data.site_xpos[self._site_e].copy()
+
+    def mujoco_jacobian(self) -> np.ndarray:
+        """d[x, y, z, theta]/dq from MuJoCo (mj_jacSite)."""
+        nv = self.model.nv
+        jp, jr = np.zeros((3, nv)), np.zeros((3, nv))
+        mujoco.mj_jacSite(self.model, self.data, jp, jr, self._site_e)
+        return np.vstack([jp, jr[2:3]])[:, self._vadr]
+
+    def mujoco_inertia_matrix(self) -> np.ndarray:
+        full = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, self.data, full)
+        return full[np.ix_(self._vadr, self._vadr)]
+
+    def mujoco_bias(self) -> np.ndarray:
+        """C(q, qdot) + G(q) as MuJoCo computes it (qfrc_bias)."""
+        return self.data.qfrc_bias[self._vadr].copy()

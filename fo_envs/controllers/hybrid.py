@@ -1,0 +1,234 @@
+"""Hybrid position/force control of the 2R arm (Fonseca Ferreira & Tenreiro Machado, ICAR 2003).
+
+The hybrid law (Figure 2, whose drawing is not in the text; Raibert & Craig's structure):
+
+    f = S C_P(y_cd - y_c) + (I - S) (F_cd + C_F(F_cd - F_c)),     tau = J_c(q)^T f
+
+in the surface frame {x_c, y_c} (eq. 4): S = diag(0, 1) selects y_c for position and x_c
+for force. ``f`` is the Cartesian force the controller asks the gripper to apply; the env
+adds gravity compensation and maps it to joint torques with J_c^T.
+
+Loop laws, sampled every Ts = 1 ms:
+
+- **FO**: C(s) = K s^alpha, {Kp, alpha_p} = {1e5, 1/2}, {Kf, alpha_f} = {1e3, -1/5}, as a
+  4th-order discrete transfer function: the [4/4] Padé approximant, in z^-1, of the
+  Grünwald–Letnikov series Ts^-alpha sum_j w_j z^-j whose weights come from
+  ``fo_envs.core.fractional.gl_weights`` (the paper's eq. 6, with its coefficients built
+  from the one fractional core). ``FO_BAND`` is where its magnitude is within 10 % of
+  |K (j w)^alpha| (tested).
+- **PD**: C_P = Kp + Kd s = {1e4, 1e3}, backward difference.
+- **PI**: C_F = Kp + Ki / s = {1e3, 1e2}, backward-rectangle integral.
+
+All controllers are pure: they receive errors and return forces.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fo_envs.core.fractional import gl_weights
+from fo_envs.core.validation import check_choice
+
+HYBRID_CONTROLLERS = ("fo", "pdpi")
+#: S of eq. 4: y_c position controlled, x_c force controlled
+SELECTION = np.diag([0.0, 1.0])
+#: the approximation order of eq. 6 (n = 4)
+FO_ORDER = 4
+#: (w_low, w_high) in rad/s where the 4th-order approximation at Ts = 1 ms is within 10 %
+#: of |K (j w)^alpha| for both alpha = 1/2 and alpha = -1/5 (Nyquist is 3142 rad/s)
+FO_BAND = (15.0, 1500.0)
+FO_BAND_TOLERANCE = 0.10
+
+
+@dataclass(frozen=True)
+class HybridGains:
+    """Section 4: the two loops' parameters (SI: N/m, N s/m; N/N, N/(N s))."""
+
+    kind: str  # "fo" or "pdpi"
+    kp: float  # K_p (FO) or K_p of the PD
+    p2: float  # alpha_p (FO) or K_d of the PD
+    kf: float  # K_f (FO) or K_p of the PI
+    f2: float  # alpha_f (FO) or K_i of the PI
+
+
+PAPER_GAINS = {
+    "fo": HybridGains("fo", kp=1e5, p2=0.5, kf=1e3, f2=-0.2),
+    "pdpi": HybridGains("pdpi", kp=1e4, p2=1e3, kf=1e3, f2=1e2),
+}
+
+
+# ---- the fractional approximation --------------------------------------------------
+def pade(c: np.ndarray, m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """[m/n] Padé approximant a(x)/b(x) (b_0 = 1) of the power series sum_k c_k x^k.
+
+    Needs c_0..c_{m+n}; returns the coefficients of a and b in rising powers of x.
+    """
+    c = np.asarray(c, dtype=float)
+    if c.size < m + n + 1:
+        raise ValueError(f"a [{m}/{n}] Padé approximant needs {m + n + 1} coefficients, got {c.size}")
+    a_mat = np.array([[c[k - j] if k - j >= 0 else 0.0 for j in range(1, n + 1)]
+                      for k in range(m + 1, m + n + 1)])
+    b = np.concatenate([[1.0], np.linalg.solve(a_mat, -c[m + 1: m + n + 1])])
+    a = np.array([sum(b[j] * c[k - j] for j in range(min(k, n) + 1)) for k in range(m + 1)])
+    return a, b
+
+
+def fo_transfer_function(gain: float, alpha: float, dt: float, order: int = FO_ORDER):
+    """(num, den) in rising powers of z^-1 of K s^alpha: the [order/order] Padé approximant
+    of K Ts^-alpha (1 - z^-1)^alpha's Grünwald–Letnikov series."""
+    if dt <= 0:
+        raise ValueError(f"sampling time must be > 0, got {dt!r}")
+    if order < 1:
+        raise ValueError(f"approximation order must be >= 1, got {order!r}")
+    a, b = pade(gl_weights(alpha, 2 * order), order, order)
+    return gain * dt**-alpha * a, b
+
+
+def frequency_response(num, den, w, dt: float) -> np.ndarray:
+    """H(e^{j w Ts}) of a transfer function in rising powers of z^-1."""
+    x = np.exp(-1j * np.asarray(w, dtype=float) * dt)
+    return np.polyval(np.asarray(num)[::-1], x) / np.polyval(np.asarray(den)[::-1], x)
+
+
+class DiscreteFilter:
+    """y_k = (sum_i num_i x_{k-i} - sum_{i>=1} den_i y_{k-i}) / den_0, on several channels."""
+
+    def __init__(self, num, den, channels: int = 1):
+        num, den = np.asarray(num, dtype=float), np.asarray(den, dtype=float)
+        if den[0] == 0:
+            raise ValueError("the denominator's leading coefficient must be non-zero")
+        n = max(num.size, den.size)
+        self.num = np.pad(num, (0, n - num.size)) / den[0]
+        self.den = np.pad(den, (0, n - den.size)) / den[0]
+        self.channels = int(channels)
+        self._x = np.zeros((n, self.channels))  # row i = x_{k-i}
+        self._y = np.zeros((n, self.channels))
+
+    @property
+    def dc_gain(self) -> float:
+        return float(self.num.sum() / self.den.sum())
+
+    def reset(self, x0=0.0) -> None:
+        """Start in the steady state of a constant input ``x0``."""
+        self._x[:] = x0
+        self._y[:] = self.dc_gain * np.asarray(x0, dtype=float)
+
+    def update(self, x) -> np.ndarray:
+        self._x[1:] = self._x[:-1]
+        self._x[0] = x
+        self._y[1:] = self._y[:-1]
+        self._y[0] = self.num @ self._x - self.den[1:] @ self._y[1:]
+        return self._y[0].copy()
+
+
+# ---- loop laws -----------------------------------------------------------------------
+class FractionalLaw:
+    """C(s) = K s^alpha by the 4th-order Padé approximation of the GL series."""
+
+    def __init__(self, gain: float, alpha: float, dt: float, channels: int = 1,
+                 order: int = FO_ORDER):
+        self.gain, self.alpha, self.dt = float(gain), float(alpha), float(dt)
+        self.num, self.den = fo_transfer_function(gain, alpha, dt, order)
+        self._f = DiscreteFilter(self.num, self.den, channels)
+
+    def reset(self) -> None:
+        self._f.reset()
+
+    def update(self, e) -> np.ndarray:
+        return self._f.update(e)
+
+
+class PDLaw:
+    """C(s) = Kp + Kd s, derivative by backward difference."""
+
+    def __init__(self, kp: float, kd: float, dt: float, channels: int = 1):
+        self.kp, self.kd, self.dt = float(kp), float(kd), float(dt)
+        self.num = np.array([kp + kd / dt, -kd / dt])
+        self.den = np.array([1.0])
+        self._prev = np.zeros(channels)
+        self._first = True
+
+    def reset(self) -> None:
+        self._first = True
+
+    def update(self, e) -> np.ndarray:
+        e = np.asarray(e, dtype=float)
+        de = np.zeros_like(e) if self._first else (e - self._prev) / self.dt
+        self._first = False
+        self._prev = e.copy()
+        return self.kp * e + self.kd * de
+
+
+class PILaw:
+    """C(s) = Kp + Ki / s, integral by backward rectangles (includes the current sample)."""
+
+    def __init__(self, kp: float, ki: float, dt: float, channels: int = 1):
+        self.kp, self.ki, self.dt = float(kp), float(ki), float(dt)
+        self.num = np.array([kp + ki * dt, -kp])
+        self.den = np.array([1.0, -1.0])
+        self._int = np.zeros(channels)
+
+    def reset(self) -> None:
+        self._int[:] = 0.0
+
+    def update(self, e) -> np.ndarray:
+        e = np.asarray(e, dtype=float)
+        self._int = self._int + e * self.dt
+        return self.kp * e + self.ki * self._int
+
+
+# ---- the hybrid controller -----------------------------------------------------------
+def constrained_jacobian(q, r1: float, r2: float, theta: float) -> np.ndarray:
+    """J_c(q) of eq. 4: d[x_c, y_c]/dq in the surface frame of angle theta."""
+    c1, c12 = np.cos(theta - q[0]), np.cos(theta - q[0] - q[1])
+    s1, s12 = np.sin(theta - q[0]), np.sin(theta - q[0] - q[1])
+    return np.array([
+        [-r1 * c1 - r2 * c12, -r2 * c12],
+        [r1 * s1 + r2 * s12, r2 * s12],
+    ])
+
+
+class HybridController:
+    """f = S C_P(e_pos) + (I - S)(F_d + C_F(e_force)) in the surface frame (N).
+
+    ``e_pos`` = [x_cd - x_c, y_cd - y_c] (m), ``e_force`` = [F_xd - F_x, F_yd - F_y] (N),
+    ``f_ref`` = [F_xd, F_yd] the force reference, fed forward in the force directions.
+    Each loop runs on both channels (so the state is consistent if S changes); S picks.
+    """
+
+    def __init__(self, gains: HybridGains, dt: float, selection=SELECTION, order: int = FO_ORDER):
+        check_choice("controller", gains.kind, HYBRID_CONTROLLERS)
+        if dt <= 0:
+            raise ValueError(f"sampling time must be > 0, got {dt!r}")
+        self.gains = gains
+        self.dt = float(dt)
+        self.selection = np.asarray(selection, dtype=float)
+        if gains.kind == "fo":
+            self.position_law = FractionalLaw(gains.kp, gains.p2, dt, 2, order)
+            self.force_law = FractionalLaw(gains.kf, gains.f2, dt, 2, order)
+        else:
+            self.position_law = PDLaw(gains.kp, gains.p2, dt, 2)
+            self.force_law = PILaw(gains.kf, gains.f2, dt, 2)
+        self.last_position_output = np.zeros(2)
+        self.last_force_output = np.zeros(2)
+
+    def reset(self) -> None:
+        self.position_law.reset()
+        self.force_law.reset()
+        self.last_position_output = np.zeros(2)
+        self.last_force_output = np.zeros(2)
+
+    def command(self, e_pos, e_force, f_ref) -> np.ndarray:
+        s = self.selection
+        up = self.position_law.update(e_pos)
+        uf = self.force_law.update(e_force)
+        self.last_position_output, self.last_force_output = s @ up, (np.eye(2) - s) @ uf
+        return s @ up + (np.eye(2) - s) @ (np.asarray(f_ref, dtype=float) + uf)
+
+
+def hybrid_controller(name: str, dt: float = 1e-3, order: int = FO_ORDER) -> HybridController:
+    """The paper's FO or PD/PI hybrid controller by name."""
+    check_choice("controller", name, HYBRID_CONTROLLERS)
+    return HybridController(PAPER_GAINS[name], dt, order=order)

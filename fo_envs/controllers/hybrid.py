@@ -37,8 +37,10 @@ SELECTION = np.diag([0.0, 1.0])
 #: the approximation order of eq. 6 (n = 4)
 FO_ORDER = 4
 #: (w_low, w_high) in rad/s where the 4th-order approximation at Ts = 1 ms is within 10 %
-#: of |K (j w)^alpha| for both alpha = 1/2 and alpha = -1/5 (Nyquist is 3142 rad/s)
-FO_BAND = (15.0, 1500.0)
+#: of |K (j w)^alpha| for both alpha = 1/2 (alone: 53-2194 rad/s) and alpha = -1/5 (alone:
+#: 9.3 rad/s to Nyquist, 3142 rad/s). Below the band the approximation's gain tends to a
+#: finite DC value (3.5 K for alpha = 1/2, 0.58 K for alpha = -1/5).
+FO_BAND = (55.0, 2000.0)
 FO_BAND_TOLERANCE = 0.10
 
 

@@ -49,6 +49,15 @@ ENVS: dict[str, EnvSpec] = {
             scenario="puu",
         ),
         EnvSpec(
+            env_id="fo_envs/ScaraIsoPath-v0",
+            entry_point="fo_envs.envs.rrpr.env:ScaraIsoPathEnv",
+            max_episode_steps=1166,  # 2.665 m at 0.25 m/s + 1 s at rest, T = 10 ms
+            controllers=("pd", "pdd"),
+            default_controller="pdd",
+            paper="scara-rrpr-pdd-half-position-control (Bruzzone & Bozzini), Sections 3-4",
+            scenario="rrpr",
+        ),
+        EnvSpec(
             env_id="fo_envs/HybridForce2R-v0",
             entry_point="fo_envs.envs.hybrid_2r.env:HybridForce2REnv",
             max_episode_steps=2000,  # 2 s at Ts = 1 ms

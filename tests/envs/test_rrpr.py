@@ -108,6 +108,8 @@ def test_default_episode_metrics():
     (dict(speed=0.0), "speed"),
     (dict(path_order="zigzag"), "path_order"),
     (dict(elbow=0.5), "elbow"),
+    (dict(xi=-1.0), "xi overrides"),
+    (dict(scheme="transpose_jacobian", xi=0.9), "xi overrides"),
     (dict(max_tracking_error=0.0), "max_tracking_error"),
 ])
 def test_bad_input(kwargs, match):
@@ -125,3 +127,14 @@ def test_zero_residual_equals_controller_as_direct_policy():
         o1, *_ = res.step(np.zeros(4))
         o2, *_ = dire.step(a)
     np.testing.assert_allclose(o1, o2, atol=1e-5)
+
+
+def test_reproduce_table_iii_and_schema():
+    """Table III's xi by the no-overshoot criterion at wn T = 0.1, sigma = 0.5: within 3 %."""
+    from fo_envs.envs.rrpr.reproduce import table_iii
+
+    rows = table_iii()
+    assert [r["case"][9] for r in rows] == list("abcdef")
+    for r in rows:
+        assert set(r) >= {"case", "quantity", "unit", "paper", "ours", "diff_pct"}
+        assert abs(r["diff_pct"]) < 3.0, r

@@ -38,7 +38,8 @@ class ScaraIsoPathEnv(ControlledEnv, EzPickle):
     ``path_order="perimeter"``, or the listed bow-tie A'C'B'D' with ``"listed"``) from A' at
     constant speed ``speed`` (0.25 or 0.5 m/s) and constant orientation theta = 0, then
     ``t_rest`` = 1 s at rest at A'; T = 0.01 s, wn = 10 rad/s, alpha_max = 10 pi rad/s^2,
-    Table III's gain set (``a`` PD, ``f`` PDD^1/2 by default), gravity compensated exactly.
+    Table III's gain set (``a`` PD, ``f`` PDD^1/2 by default; ``xi`` overrides its xi, e.g.
+    with ``tune_xi``'s), gravity compensated exactly.
     The arm starts at rest at A'.
 
     ## Action space (Box(-1, 1, (4,)))
@@ -83,6 +84,7 @@ class ScaraIsoPathEnv(ControlledEnv, EzPickle):
         controller: str = "pdd",
         gain_set: str | None = None,
         speed: float = 0.25,
+        xi: float | None = None,
         action_mode: str = "residual",
         path_order: str = "perimeter",
         kp: float | None = None,
@@ -106,7 +108,7 @@ class ScaraIsoPathEnv(ControlledEnv, EzPickle):
         render_mode: str | None = None,
     ):
         EzPickle.__init__(
-            self, scheme, controller, gain_set, speed, action_mode, path_order, kp, kd, khd, wn,
+            self, scheme, controller, gain_set, speed, xi, action_mode, path_order, kp, kd, khd, wn,
             alpha_max, gravity, gravity_compensation, elbow, t_rest, control_dt, physics_dt,
             residual_scale, command_scale, effort_weight, saturation_weight, max_tracking_error,
             sensor_noise_std, metrics_every_substep, render_mode,
@@ -125,6 +127,9 @@ class ScaraIsoPathEnv(ControlledEnv, EzPickle):
         if scheme != "transpose_jacobian" and any(v is not None for v in (kp, kd, khd)):
             raise ValueError(f"kp, kd, khd are the transpose-Jacobian scheme's Cartesian gains; scheme "
                              f"{scheme!r} is tuned by gain_set (Table III)")
+        if xi is not None and (scheme == "transpose_jacobian" or not (np.isfinite(xi) and xi > 0)):
+            raise ValueError(f"xi overrides Table III's xi of the joint schemes and must be finite and > 0, "
+                             f"got xi={xi!r} with scheme {scheme!r}")
         if elbow not in (1, -1, 1.0, -1.0):
             raise ValueError(f"elbow must be +1 (q2 > 0) or -1 (q2 < 0), got {elbow!r}")
         for name, v in (("effort_weight", effort_weight), ("saturation_weight", saturation_weight),
@@ -146,7 +151,7 @@ class ScaraIsoPathEnv(ControlledEnv, EzPickle):
         self.q_start = self.arm.inverse_kinematics([*self.path.vertices[0], self.theta_d], self.elbow)
         self.inertias = p.equivalent_inertias()
         self.tuning = decoupled_tuning(self.inertias, gain_set, wn=wn, alpha_max=alpha_max,
-                                       reach=p.l1 + p.l2)
+                                       reach=p.l1 + p.l2, xi=xi)
         self.tau_max = self.tuning.tau_max
         if scheme == "transpose_jacobian":
             t = self.tuning  # rotational gains: joint 4's decoupled gains (not influential)

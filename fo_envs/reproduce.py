@@ -13,6 +13,7 @@ SCENARIOS = {
     "scara": "fo_envs.envs.scara.reproduce",
     "inertial_axis": "fo_envs.envs.inertial_axis.reproduce",
     "puu": "fo_envs.envs.puu.reproduce",
+    "hybrid": "fo_envs.envs.hybrid_2r.reproduce",
     "rrpr": "fo_envs.envs.rrpr.reproduce",
 }
 

@@ -149,3 +149,18 @@ def test_nan_action_rejected():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="finite"):
         env.step(np.array([np.nan, 0.0]))
+
+
+def test_reproduce_schema_and_directions():
+    from fo_envs.envs.hybrid_2r.reproduce import run
+
+    res = run(as_json=True, quick=True)
+    assert res["scenario"] == "hybrid"
+    assert len(res["rows"]) == 48
+    for r in res["rows"]:
+        assert {"case", "quantity", "unit", "paper", "ours", "diff_pct"} <= set(r)
+        assert not r["diverged"]
+    ours = {(r["case"], r["quantity"]): r["ours"] for r in res["rows"]}
+    # the paper's claim that holds in our model: with flexible joints FO leaves a smaller
+    # position error than PD/PI at the end of the pulse
+    assert ours[("flexible FO", "position e_ss")] < ours[("flexible PID", "position e_ss")]

@@ -79,3 +79,30 @@ def test_half_derivative_lowers_max_error_transpose_jacobian_figure_10(kp, kd):
                            kp=kp, kd=kd, khd=khd).classical_episode()["e_norm_max_path"]
            for khd in (0.0, 50.0, 100.0)]
     assert err[0] > err[1] > err[2]
+
+
+def test_quill_is_the_inertial_axis_of_section_2():
+    """Joint 3 with gravity compensated is exactly 1/(m s^2): a step of its reference in MuJoCo
+    under the decoupled PDD^1/2 equals pdd.step_response (wn T = 0.1, sigma = a_max/(wn^2 step))."""
+    import mujoco
+
+    from fo_envs.controllers.pdd import step_response
+    from fo_envs.envs.rrpr.model import RrprScara
+
+    arm = RrprScara()
+    j = arm.params.equivalent_inertias()
+    t = decoupled_tuning(j, "e", reach=1.0)
+    ctrl = RrprPositionController("joint", t.kp, t.kd, t.khd, tau_max=t.tau_max, dt=0.01)
+    q0 = np.array([0.3, 1.2, 0.2, 0.0])
+    step = 0.3
+    arm.set_joint_state(q0)
+    arm.model.opt.timestep = 0.001
+    q3 = [q0[2]]
+    for _ in range(150):
+        e = q0 + np.array([0.0, 0.0, step, 0.0]) - arm.joint_positions()
+        arm.data.ctrl[:] = ctrl.command(joint_error=e, tau_gravity=arm.gravity())
+        mujoco.mj_step(arm.model, arm.data, nstep=10)
+        q3.append(arm.joint_positions()[2])
+    ref = step_response(t.xi, t.gamma, wn_t=0.1, sigma=t.tau_max[2] / (j[2] * 100.0 * step), duration=15.0)
+    np.testing.assert_allclose((np.array(q3) - q0[2]) / step, ref.theta_samples[:151, 0], atol=1e-9)
+    np.testing.assert_allclose(arm.joint_positions()[[0, 1, 3]], q0[[0, 1, 3]], atol=1e-12)

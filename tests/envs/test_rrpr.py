@@ -138,3 +138,15 @@ def test_reproduce_table_iii_and_schema():
     for r in rows:
         assert set(r) >= {"case", "quantity", "unit", "paper", "ours", "diff_pct"}
         assert abs(r["diff_pct"]) < 3.0, r
+
+
+def test_reproduce_quick_run(tmp_path):
+    from fo_envs.reproduce import run
+
+    res = run("rrpr", as_json=False, out_dir=tmp_path, quick=True)
+    assert res["scenario"] == "rrpr"
+    claims = [r for r in res["rows"] if "holds" in r]
+    assert len(claims) == 2 and all(r["holds"] for r in claims)  # Figures 8-9 at both speeds
+    jvi = [r for r in res["rows"] if r["case"].startswith("joint")]
+    assert jvi and all(abs(r["diff_pct"]) < 1.0 for r in jvi)
+    assert (tmp_path / "rrpr_tracking_error.png").exists()

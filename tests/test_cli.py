@@ -38,7 +38,9 @@ def test_eval_then_leaderboard(tmp_path, capsys):
 
     assert main(["leaderboard", str(out_dir), "--plot"]) == 0
     assert "kd" in capsys.readouterr().out
-    assert (out_dir / "leaderboard_ScaraTracking-v0.png").read_bytes()[:4] == b"\x89PNG"
+    # the board carries the episode's conditions (env kwargs) in its name
+    (png,) = out_dir.glob("leaderboard_ScaraTracking-v0__displacement*.png")
+    assert png.read_bytes()[:4] == b"\x89PNG"
 
 
 def test_bench_json(capsys):

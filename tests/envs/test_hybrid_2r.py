@@ -164,3 +164,12 @@ def test_reproduce_schema_and_directions():
     # the paper's claim that holds in our model: with flexible joints FO leaves a smaller
     # position error than PD/PI at the end of the pulse
     assert ours[("flexible FO", "position e_ss")] < ours[("flexible PID", "position e_ss")]
+
+
+def test_sine_response_tracks_at_low_frequency():
+    from fo_envs.envs.hybrid_2r.reproduce import sine_response
+
+    y, f = sine_response("ideal", "pdpi", "position", 10.0)
+    assert abs(y) == pytest.approx(1.0, abs=0.15)  # |Y_c / Y_cd| ~ 1 well inside the bandwidth
+    y, f = sine_response("ideal", "pdpi", "force", 10.0)
+    assert abs(f) == pytest.approx(1.0, abs=0.1)

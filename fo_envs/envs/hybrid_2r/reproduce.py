@@ -96,9 +96,143 @@ def _print(rows, extra, length):
               f"tau_max {e['effort_max']:9.4g}")
 
 
+
+
+# ---- frequency responses (Figures 6-10) ------------------------------------------------
+#: sinusoid amplitudes, small enough that the contact holds (m on y_cd, N on F_cd)
+SINE_AMPLITUDE = {"position": 1e-3, "force": 0.05}
+FREQUENCIES = np.logspace(1.0, np.log10(2000.0), 10)  # rad/s
+
+
+class _SineEnv(HybridForce2REnv):
+    """The env with a sinusoidal reference instead of the pulse (for frequency responses)."""
+
+    def set_sine(self, omega: float, amplitude: float) -> None:
+        self._omega, self._amp = float(omega), float(amplitude)
+
+    def reference(self, t: float) -> tuple[float, float]:
+        s = self._amp * np.sin(self._omega * t)
+        dy = s if self.pulse == "position" else 0.0
+        df = s if self.pulse == "force" else 0.0
+        return float(self.xc_op[1] + dy), float(self.surface.preload + df)
+
+
+def sine_response(joint_model: str, controller: str, inp: str, omega: float,
+                  **env_kwargs) -> tuple[complex, complex]:
+    """(Y_c / input, F_c / input) at ``omega``: complex gains of the first harmonic, fitted
+    over whole periods after a settling time (input: y_cd for "position", F_cd for "force")."""
+    period = 2 * np.pi / omega
+    t_warm = max(0.3, 3 * period)
+    t_meas = period * max(2, int(np.ceil(0.2 / period)))
+    env = _SineEnv(controller=controller, joint_model=joint_model, pulse=inp, pulse_start=0.0,
+                   pulse_length=t_warm + t_meas + 1.0, duration=t_warm + t_meas, **env_kwargs)
+    amp = SINE_AMPLITUDE[inp]
+    env.set_sine(omega, amp)
+    env.reset(seed=0)
+    while True:
+        _, _, term, trunc, info = env.step(np.zeros(2))
+        if term or trunc:
+            break
+    if info["diverged"]:
+        return complex(np.nan), complex(np.nan)
+    s = np.array(env._samples)
+    w = s[:, 0] >= t_warm
+    t = s[w, 0]
+    basis = np.column_stack([np.sin(omega * t), np.cos(omega * t), np.ones_like(t)])
+    out = []
+    for col in (1, 2):
+        (a, b, _), *_ = np.linalg.lstsq(basis, s[w, col], rcond=None)
+        out.append(complex(a, b) / amp)  # a sin + b cos = Im{(a + j b) e^{j w t}}
+    return out[0], out[1]
+
+
+def frequency_responses(freqs, joint_models=("ideal", "flexible"), surface_sweeps=True) -> dict:
+    """|Y_c/Y_cd|, |F_c/F_cd|, |Y_c/F_cd|, |F_c/Y_cd| for FO and PD/PI (Figures 6-7) and,
+    for ideal joints, |Y_c/Y_cd| and |F_c/F_cd| over the surface sweeps (Figures 8-10)."""
+    def mags(jm, ctrl, **kw):
+        yy, fy, yf, ff = [], [], [], []
+        for w in freqs:
+            y_p, f_p = sine_response(jm, ctrl, "position", w, **kw)
+            y_f, f_f = sine_response(jm, ctrl, "force", w, **kw)
+            yy.append(abs(y_p))
+            fy.append(abs(f_p))
+            yf.append(abs(y_f))
+            ff.append(abs(f_f))
+        return {"Yc/Ycd": yy, "Fc/Fcd": ff, "Yc/Fcd": yf, "Fc/Ycd": fy}
+
+    out: dict = {"omega": list(map(float, freqs)), "joints": {}, "sweeps": {}}
+    for jm in joint_models:
+        out["joints"][jm] = {c: mags(jm, c) for c in ("fo", "pdpi")}
+    if surface_sweeps:
+        for key, values in (("surface_mass", (1e-4, 1e-3, 1e-2)),
+                            ("surface_damping", (0.5, 1.0, 2.0)),
+                            ("surface_stiffness", (10.0, 1e2, 2e2))):
+            out["sweeps"][key] = {f"{v:g}": {c: mags("ideal", c, **{key: v}) for c in ("fo", "pdpi")}
+                                  for v in values}
+    return out
+
+
+def _plot_joints(path, fr, jm):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    w = fr["omega"]
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7))
+    units = {"Yc/Ycd": "", "Fc/Fcd": "", "Yc/Fcd": " (m/N)", "Fc/Ycd": " (N/m)"}
+    for ax, key in zip(axes.flat, ("Yc/Ycd", "Fc/Fcd", "Yc/Fcd", "Fc/Ycd"), strict=True):
+        for c, style in (("fo", "b.-"), ("pdpi", "r.--")):
+            ax.loglog(w, fr["joints"][jm][c][key], style, label=_LABEL[c].replace("PID", "PD/PI"))
+        ax.set_title(f"|{key}|{units[key]}, {jm} joints")
+        ax.set_xlabel("omega (rad/s)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _plot_sweep(path, fr, key):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    w = fr["omega"]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for ax, tf in zip(axes, ("Yc/Ycd", "Fc/Fcd"), strict=True):
+        for i, (v, by_c) in enumerate(fr["sweeps"][key].items()):
+            ax.loglog(w, by_c["fo"][tf], "-", color=f"C{i}", label=f"FO, {key} = {v}")
+            ax.loglog(w, by_c["pdpi"][tf], "--", color=f"C{i}", label=f"PD/PI, {key} = {v}")
+        ax.set_title(f"|{tf}|, ideal joints")
+        ax.set_xlabel("omega (rad/s)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+RESONANCE_SCAN = np.linspace(200.0, 900.0, 15)  # rad/s
+
+
+def resonance(jm: str = "flexible", freqs=RESONANCE_SCAN) -> dict:
+    """Frequency (rad/s) and height of the highest |Y_c/Y_cd| and |F_c/F_cd| on a fine
+    grid around the paper's resonance (5e2 rad/s), per controller."""
+    out = {}
+    for c in ("fo", "pdpi"):
+        yy = [abs(sine_response(jm, c, "position", w)[0]) for w in freqs]
+        ff = [abs(sine_response(jm, c, "force", w)[1]) for w in freqs]
+        out[c] = {k: {"omega": float(freqs[int(np.nanargmax(v))]), "peak": float(np.nanmax(v))}
+                  for k, v in (("Yc/Ycd", yy), ("Fc/Fcd", ff))}
+    return out
+
+
 def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bool = False,
         **env_kwargs) -> dict:
-    """Tables I-II beside the paper's (``out_dir`` is unused until Figures 6-10 are done)."""
+    """Tables I-II beside the paper's; unless ``quick``, also the frequency responses of
+    Figures 6-10 (PNG in ``out_dir``) and the resonance with flexible joints."""
     rows, extra = tables(quick=quick, **env_kwargs)
     length = QUICK_PULSE_LENGTH if quick else PULSE_LENGTH
     result = {"scenario": "hybrid", "rows": rows, "extra": extra,
@@ -107,4 +241,27 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
         _print(rows, extra, length)
         agree = [r for r in rows if np.isfinite(r["diff_pct"]) and abs(r["diff_pct"]) <= 25]
         print(f"\n{len(agree)} of {len(rows)} entries within 25 % of the paper's.")
+    if not quick:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        fr = frequency_responses(FREQUENCIES)
+        _plot_joints(out / "hybrid_fig6_ideal.png", fr, "ideal")
+        _plot_joints(out / "hybrid_fig7_flexible.png", fr, "flexible")
+        for fig, key in ((8, "surface_mass"), (9, "surface_damping"), (10, "surface_stiffness")):
+            _plot_sweep(out / f"hybrid_fig{fig}_{key}.png", fr, key)
+        res = resonance()
+        result["frequency_responses"] = fr
+        result["resonance_flexible"] = res
+        if not as_json:
+            print("\nFrequency responses (sinusoids of 1 mm on y_cd, 0.05 N on F_cd; "
+                  f"PNG in {out}/hybrid_fig6..10_*.png)")
+            print("omega (rad/s): " + " ".join(f"{w:7.0f}" for w in fr["omega"]))
+            for jm, by_c in fr["joints"].items():
+                for c, tfs in by_c.items():
+                    for k, v in tfs.items():
+                        print(f"{jm:8s} {_LABEL[c]:3s} |{k}| " + " ".join(f"{x:7.3g}" for x in v))
+            print("resonance with flexible joints, 200-900 rad/s scan (paper: near 5e2 rad/s): "
+                  + "; ".join(f"{_LABEL[c]} " + ", ".join(
+                      f"|{k}| = {v['peak']:.3g} at {v['omega']:.0f}" for k, v in r.items())
+                      for c, r in res.items()))
     return result

@@ -19,6 +19,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from fo_envs.core.mjutil import site_jacobian_xyz_yaw, site_xyz_yaw
+
 XML_PATH = Path(__file__).with_name("rrpr.xml")
 JOINTS = ("q1", "q2", "q3", "q4")
 #: the stroke of the prismatic joint 3 (m); the paper gives none (docs/rrpr_scara.md)
@@ -150,19 +152,14 @@ class RrprScara:
 
     def end_effector(self) -> np.ndarray:
         """[x, y, z, theta] of point E as MuJoCo places it (site ``E``)."""
-        pos = self.data.site_xpos[self._site_e]
-        xmat = self.data.site_xmat[self._site_e]
-        return np.array([pos[0], pos[1], pos[2], np.arctan2(xmat[3], xmat[0])])
+        return site_xyz_yaw(self.data, self._site_e)
 
     def end_effector_position(self) -> np.ndarray:
         return self.data.site_xpos[self._site_e].copy()
 
     def mujoco_jacobian(self) -> np.ndarray:
         """d[x, y, z, theta]/dq from MuJoCo (mj_jacSite)."""
-        nv = self.model.nv
-        jp, jr = np.zeros((3, nv)), np.zeros((3, nv))
-        mujoco.mj_jacSite(self.model, self.data, jp, jr, self._site_e)
-        return np.vstack([jp, jr[2:3]])[:, self._vadr]
+        return site_jacobian_xyz_yaw(self.model, self.data, self._site_e)[:, self._vadr]
 
     def mujoco_inertia_matrix(self) -> np.ndarray:
         full = np.zeros((self.model.nv, self.model.nv))

@@ -13,6 +13,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from fo_envs.core.mjutil import site_jacobian_xyz_yaw, site_xyz_yaw
+
 XML_PATH = Path(__file__).with_name("scara.xml")
 
 
@@ -148,9 +150,7 @@ class ScaraArm:
 
     def end_effector(self) -> np.ndarray:
         """[x, y, z, theta] of point E as MuJoCo places it (site ``E``)."""
-        pos = self.data.site_xpos[self._site_e]
-        xmat = self.data.site_xmat[self._site_e]
-        return np.array([pos[0], pos[1], pos[2], np.arctan2(xmat[3], xmat[0])])
+        return site_xyz_yaw(self.data, self._site_e)
 
     def end_effector_position(self) -> np.ndarray:
         """[x, y, z] of point E (m) as MuJoCo places it."""
@@ -159,10 +159,7 @@ class ScaraArm:
     def mujoco_jacobian(self) -> np.ndarray:
         """d[x, y, z, theta]/d theta from MuJoCo, through the four-bar's loop-closure."""
         nv = self.model.nv
-        jp = np.zeros((3, nv))
-        jr = np.zeros((3, nv))
-        mujoco.mj_jacSite(self.model, self.data, jp, jr, self._site_e)
-        full = np.vstack([jp, jr[2:3]])  # rotation about the vertical axis
+        full = site_jacobian_xyz_yaw(self.model, self.data, self._site_e)
         dq = np.zeros((nv, 4))  # d qvel / d thetadot for the closed chain
         dq[self._vadr, range(4)] = 1.0
         dq[self._v_link5, 2] = -1.0

@@ -55,11 +55,7 @@ def test_gravity_compensation_equals_mujoco_statics(theta3_deg):
     theta = THETA_REF + np.array([0.3, -0.4, np.deg2rad(theta3_deg), 0.2])
     arm.set_joint_state(theta)
     d = arm.data
-    nv = arm.model.nv
-    t_map = np.zeros((nv, 4))
-    t_map[arm._vadr, range(4)] = 1.0
-    t_map[arm._v_link5, 2] = -1.0
-    t_map[arm._v_link4, 2] = 1.0
+    t_map = arm.loop_velocity_map()
     tau_static = t_map.T @ (d.qfrc_bias - d.qfrc_spring)
     np.testing.assert_allclose(tau_static, arm.gravity_compensation(theta), atol=1e-9)
 

@@ -158,13 +158,16 @@ class ScaraArm:
 
     def mujoco_jacobian(self) -> np.ndarray:
         """d[x, y, z, theta]/d theta from MuJoCo, through the four-bar's loop-closure."""
-        nv = self.model.nv
-        full = site_jacobian_xyz_yaw(self.model, self.data, self._site_e)
-        dq = np.zeros((nv, 4))  # d qvel / d thetadot for the closed chain
-        dq[self._vadr, range(4)] = 1.0
-        dq[self._v_link5, 2] = -1.0
-        dq[self._v_link4, 2] = 1.0
-        return full @ dq
+        return site_jacobian_xyz_yaw(self.model, self.data, self._site_e) @ self.loop_velocity_map()
+
+    def loop_velocity_map(self) -> np.ndarray:
+        """T (nv x 4) with qvel = T thetadot: the actuated joints' velocities through the
+        closed four-bar (link 5 counter-rotates, link 4 follows link 3)."""
+        t_map = np.zeros((self.model.nv, 4))
+        t_map[self._vadr, range(4)] = 1.0
+        t_map[self._v_link5, 2] = -1.0
+        t_map[self._v_link4, 2] = 1.0
+        return t_map
 
     def set_payload(self, mass: float) -> None:
         """Add a point mass (kg) at link 6's centre of mass."""

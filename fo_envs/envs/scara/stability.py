@@ -29,10 +29,7 @@ def cartesian_mass(arm: ScaraArm | None = None, theta=THETA_REF) -> np.ndarray:
     m, d = arm.model, arm.data
     full = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, full)
-    t_map = np.zeros((m.nv, 4))  # actuated velocities -> all dofs (loop closure)
-    t_map[arm._vadr, range(4)] = 1.0
-    t_map[arm._v_link5, 2] = -1.0
-    t_map[arm._v_link4, 2] = 1.0
+    t_map = arm.loop_velocity_map()
     j_inv = np.linalg.inv(arm.jacobian(theta))
     return j_inv.T @ (t_map.T @ full @ t_map) @ j_inv
 

@@ -7,7 +7,8 @@ under the FO and the PD/PI ("PID" in the tables) hybrid controllers.
 
 The pulse length is not in the paper; Table I's longest settling time is 3.0 s, so the
 pulse lasts ``PULSE_LENGTH`` = 4 s (1 s with ``quick``, enough for the ideal and
-backlash joints only). The frequency responses of Figures 6-10 are not reproduced yet.
+backlash joints only). Unless ``quick``, the frequency responses of Figures 6-10 are
+measured with small sinusoids (``sine_response``) and saved as PNG.
 """
 
 from __future__ import annotations

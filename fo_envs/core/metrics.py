@@ -118,6 +118,14 @@ class EpisodeMetrics:
             out["settling_time"] = float(np.max(times)) if times else float("nan")
         return out
 
+    def saturation_times(self, limit, offset=0.0, rtol: float = 1e-9) -> np.ndarray:
+        """Time (s) each effort channel spent at its limit: |effort - offset| >= limit (1 - rtol)
+        (``offset``: a part of the command outside the saturated controller, e.g. gravity)."""
+        _, _, u = self.arrays()
+        threshold = np.asarray(limit, dtype=float) * (1.0 - rtol)
+        at_limit = np.abs(u - np.asarray(offset, dtype=float)) >= threshold
+        return at_limit.sum(axis=0) * self.dt
+
     def settling_times(self, name: str, windows: Sequence[tuple[float, float]], band: float) -> list[float]:
         """Settling time of error channel ``name`` alone into ``band`` in each (start, end) window."""
         t, e, _ = self.arrays()

@@ -64,6 +64,14 @@ def test_metrics_closed_forms():
     assert s["effort_max"] == pytest.approx(3.0)
 
 
+def test_saturation_times():
+    m = EpisodeMetrics(0.01, ("x",), ("tau_1", "tau_2"))
+    for u in ([5.0, 1.0], [-5.0, 3.0], [4.0, 3.0], [5.0, -1.0]):
+        m.add(0.0, [0.0], u)
+    # tau_1 at |5| three times; tau_2 at the limit 2 around an offset of 1 (3 and -1) three times
+    np.testing.assert_allclose(m.saturation_times([5.0, 2.0], offset=[0.0, 1.0]), [0.03, 0.03])
+
+
 def test_settling_time():
     t = np.arange(0, 1, 0.01)
     e = np.exp(-t / 0.1)

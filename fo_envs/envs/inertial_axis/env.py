@@ -208,14 +208,14 @@ class InertialAxisEnv(ControlledEnv, EzPickle):
     def _scenario_metrics(self) -> dict:
         band = SETTLING_BAND * abs(self.theta_r)
         out = self.metrics.summary(settle_windows=[(0.0, np.inf)], settle_band=band)
-        _, e, u = self.metrics.arrays()
+        _, e, _ = self.metrics.arrays()
         signed = e[:, 0] * np.sign(self.theta_r)  # > 0 before the target, < 0 past it
         over = float(max(0.0, -signed.min())) if signed.size else 0.0
         out.update({
             "settling_band": band,
             "overshoot": over,
             "overshoot_pct": 100.0 * over / abs(self.theta_r),
-            "saturation_time": float(np.sum(np.abs(u[:, 0]) >= self.tau_max * (1 - 1e-12)) * self.metrics.dt),
+            "saturation_time": float(self.metrics.saturation_times(self.tau_max, rtol=1e-12)[0]),
             "tau_max": self.tau_max,
         })
         return out

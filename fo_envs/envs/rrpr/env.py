@@ -204,7 +204,6 @@ class ScaraIsoPathEnv(ControlledEnv, EzPickle):
         self.arm.set_joint_state(self.q_start)
         self.controller.reset()  # at rest on the reference before t = 0
         self.metrics = EpisodeMetrics(self.metrics_dt, ("x", "y", "z"), self.command_names)
-        self._sat_time = np.zeros(4)
 
     def _scenario_classical_command(self) -> np.ndarray:
         q = self.arm.joint_positions()
@@ -233,7 +232,6 @@ class ScaraIsoPathEnv(ControlledEnv, EzPickle):
 
     def _scenario_record(self, command: np.ndarray, t: float) -> None:
         self.metrics.add(t, self.tracking_error(t), command)
-        self._sat_time += self._saturated(command) * self.metrics_dt
 
     def _scenario_reward_terms(self, command: np.ndarray) -> dict[str, float]:
         e = self._e_true = self.tracking_error(self.time)
@@ -257,6 +255,7 @@ class ScaraIsoPathEnv(ControlledEnv, EzPickle):
     def _scenario_metrics(self) -> dict:
         out = self.metrics.summary(settle_windows=[(self.path.t_move, np.inf)], settle_band=SETTLING_BAND)
         t, e, _ = self.metrics.arrays()
+        sat = self.metrics.saturation_times(self.tau_max, offset=self._g_comp)
         norm = np.linalg.norm(e, axis=1) if len(t) else np.zeros(1)
         moving = t < self.path.t_move if len(t) else np.zeros(1, bool)
         out.update({
@@ -265,8 +264,8 @@ class ScaraIsoPathEnv(ControlledEnv, EzPickle):
             "e_norm_rms": float(np.sqrt(np.mean(norm**2))),
             "e_norm_max_path": float(norm[moving].max()) if moving.any() else 0.0,  # while moving
             "e_norm_rms_path": float(np.sqrt(np.mean(norm[moving] ** 2))) if moving.any() else 0.0,
-            "saturation_time": float(self._sat_time.max()),
-            **{f"{n}_sat_time": float(s) for n, s in zip(self.command_names, self._sat_time, strict=True)},
+            "saturation_time": float(sat.max()),
+            **{f"{n}_sat_time": float(s) for n, s in zip(self.command_names, sat, strict=True)},
         })
         return out
 

@@ -142,8 +142,8 @@ class ControlledEnv(gym.Env):
         return u
 
     def step(self, action):
-        u = self.command_from_action(action)
-        self.applied_command = u
+        self.applied_command = self.command_from_action(action)
+        u = self._actuator_command(self.applied_command)  # what the actuators receive (and metrics see)
         self.mj_data.ctrl[:] = u
         bad_before = self._bad_state_count()
         t0 = self.time
@@ -214,6 +214,11 @@ class ControlledEnv(gym.Env):
     # ---- hooks for scenarios ----------------------------------------------------
     def _render_camera(self):
         return -1
+
+    def _actuator_command(self, command: np.ndarray) -> np.ndarray:
+        """MuJoCo's actuator inputs for a command in the controller's space (identity unless
+        the controller commands, e.g., Cartesian forces); held over the control period."""
+        return command
 
     def _scenario_reset(self, options: dict) -> None:
         raise NotImplementedError

@@ -203,7 +203,6 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
         self._e = np.zeros(2)
         self._de = np.zeros(2)
         self._meas = (self.q_op.copy(), np.zeros(2), self.xc_op.copy(), self.surface.preload)
-        self.applied_force = np.zeros(2)
         self._first = True
         self._jc = np.eye(2)
 
@@ -246,11 +245,9 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
         self._jc = jc
         return f + np.linalg.solve(jc.T, self.arm.gravity(q))
 
-    def command_from_action(self, action) -> np.ndarray:
-        """The joint torques tau = J_c(q_k)^T f for the Cartesian command f of ``action``."""
-        f = super().command_from_action(action)
-        self.applied_force = f
-        return self._jc.T @ f
+    def _actuator_command(self, command: np.ndarray) -> np.ndarray:
+        """The joint torques tau = J_c(q_k)^T f for the Cartesian command f (eq. 4)."""
+        return self._jc.T @ command
 
     def _scenario_observation(self) -> np.ndarray:
         q, qd, xc, fc = self._meas
@@ -288,7 +285,7 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
         return terms
 
     def _scenario_info(self) -> dict:
-        return {"contact_force": self._meas[3], "applied_force": self.applied_force.copy()}
+        return {"contact_force": self._meas[3], "applied_force": self.applied_command.copy()}
 
     def _scenario_metrics(self) -> dict:
         out = self.metrics.summary()

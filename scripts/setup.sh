@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Set up a fresh machine for fo-envs: headless-rendering libraries, a virtualenv in .venv,
-# the CPU build of PyTorch (pinned first, so no CUDA build is pulled), then the project.
+# the CPU build of PyTorch (pinned first, so no CUDA build is pulled), then the project with
+# its train, dev and optional-engine extras (tensorboard, video), so that their tests run.
 # Sourced by scripts/main.sh and scripts/test.sh; safe to run again (it skips what is there).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -24,5 +25,5 @@ if ! python -c 'import torch, sys; sys.exit(0 if torch.__version__.startswith("2
   pip install -q --upgrade pip
   pip install -q torch==2.13.0
 fi
-pip install -q -e '.[train,dev]'
+pip install -q -e '.[train,dev,tensorboard,video]'
 export MUJOCO_GL=${MUJOCO_GL:-egl}

@@ -15,10 +15,32 @@ So in residual mode a zero action *is* the classical controller, and in direct
 mode the action ``u_c / command_scale`` reproduces it (``baselines`` does that).
 Subclasses provide the scenario: physics reset, the classical command, the
 observation, the reward terms and the metrics.
+
+Divergence. A step *diverges* (``info["diverged"] = True``, reward ``-divergence_penalty``,
+a zero observation, ``terminated=True``; ``info["divergence"]`` says why) when any of these
+happens during it:
+
+- MuJoCo reports a bad state (mjWARN_BADQPOS/QVEL/QACC: it then resets the data by itself)
+  or a bad control (mjWARN_BADCTRL: a NaN, inf or |ctrl| > 1e10 that it *discards*, zeroing
+  every control), or runs out of room for contacts or constraints (mjWARN_CONTACTFULL/
+  CNSTRFULL: forces dropped). Counts are read from ``data.warning`` after each step;
+- the state, a force the env applies itself (``qfrc_applied``, ``xfrc_applied``) or a control
+  is non-finite or beyond MuJoCo's 1e10 bound;
+- the new observation, reward or classical command is non-finite (e.g. a degenerate geometry).
+
+A command MuJoCo discarded is never taken as applied: the episode ends there. A state that is
+non-finite right after ``reset()`` raises ``RuntimeError`` (the env cannot start), and so does
+``step()`` before the first ``reset()``.
+
+Copies. ``copy.deepcopy(env)`` is a true copy of the running episode (MuJoCo model and data,
+the controller's memory, the random generator): the copy and the original, stepped with the
+same actions, give identical observations. The renderer is not copied (the copy opens its own).
+``pickle`` goes through ``EzPickle``: the unpickled env is a fresh one, to be ``reset()``.
 """
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import gymnasium as gym
@@ -26,9 +48,23 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from fo_envs.core.validation import check_choice
+from fo_envs.core.validation import check_choice, check_time_steps
 
 ACTION_MODES = ("residual", "direct")
+
+#: MuJoCo's bound on a value it accepts (mjMAXVAL): a larger control is discarded (mjWARN_BADCTRL)
+MJ_MAXVAL = 1e10
+
+#: MuJoCo warnings after which the step is not to be trusted: a bad state that MuJoCo reset by
+#: itself, a control it discarded, contacts or constraints it dropped for lack of room
+DIVERGENCE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
+    mujoco.mjtWarning.mjWARN_CONTACTFULL,
+    mujoco.mjtWarning.mjWARN_CNSTRFULL,
+)
 
 
 class ControlledEnv(gym.Env):
@@ -38,7 +74,9 @@ class ControlledEnv(gym.Env):
     ``_scenario_*`` hooks; they call ``_setup`` at the end of ``__init__``.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+    #: ``render_fps`` is set per instance by ``_setup``: 1 / control_dt (one frame per env step
+    #: plays at real time; baselines.video keeps every k-th frame for a lighter video)
+    metadata = {"render_modes": ["rgb_array"]}
 
     #: reward given on the step a simulation diverges (the episode then terminates)
     divergence_penalty: float = 100.0
@@ -61,17 +99,15 @@ class ControlledEnv(gym.Env):
         check_choice("action_mode", action_mode, ACTION_MODES)
         if render_mode is not None:
             check_choice("render_mode", render_mode, self.metadata["render_modes"])
-        if control_dt <= 0 or physics_dt <= 0:
-            raise ValueError(f"control_dt and physics_dt must be > 0, got {control_dt}, {physics_dt}")
-        substeps = control_dt / physics_dt
-        if abs(substeps - round(substeps)) > 1e-9 or round(substeps) < 1:
-            raise ValueError(
-                f"control_dt ({control_dt}) must be a whole multiple of physics_dt ({physics_dt})"
-            )
+        # the envs call check_time_steps themselves first, before their model uses the steps
+        control_dt, physics_dt, substeps = check_time_steps(control_dt, physics_dt)
+        if int(n_steps) < 1:
+            raise ValueError(f"the episode must last at least one control period ({control_dt} s); "
+                             f"its duration gives {n_steps} steps")
         m = len(command_names)
         self.control_dt = float(control_dt)
         self.physics_dt = float(physics_dt)
-        self.n_substeps = int(round(substeps))
+        self.n_substeps = substeps
         self.n_steps = int(n_steps)
         self.action_mode = action_mode
         self.command_names = tuple(command_names)
@@ -82,6 +118,7 @@ class ControlledEnv(gym.Env):
         )
         self.obs_names = tuple(obs_names)
         self.render_mode = render_mode
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.control_dt}
         self.metrics_every_substep = bool(metrics_every_substep)
         self.mj_model.opt.timestep = self.physics_dt
         self.action_space = spaces.Box(-1.0, 1.0, shape=(m,), dtype=np.float32)
@@ -90,6 +127,7 @@ class ControlledEnv(gym.Env):
         )
         self._renderer = None
         self._step_count = 0
+        self._needs_reset = True  # step() before the first reset() is an error, not an AttributeError
         self.classical_command = np.zeros(m)
         self.applied_command = np.zeros(m)
 
@@ -113,14 +151,23 @@ class ControlledEnv(gym.Env):
 
     # ---- gymnasium API ----------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"reset options must be a dict or None, got {type(options).__name__}")
         super().reset(seed=seed)
+        self._needs_reset = True  # until this reset has succeeded
         self._step_count = 0
         mujoco.mj_resetData(self.mj_model, self.mj_data)
         self._scenario_reset(options or {})
         mujoco.mj_forward(self.mj_model, self.mj_data)
         self.classical_command = self._scenario_classical_command()
         self.applied_command = np.zeros_like(self.classical_command)
-        return self._scenario_observation(), {"time": 0.0}
+        obs = self._scenario_observation()
+        bad = self._state_problem() or self._nonfinite_problem(obs, {}, self.classical_command)
+        if bad is not None:
+            raise RuntimeError(f"{type(self).__name__} cannot start: {bad} right after reset(); "
+                               "check the keyword arguments (a degenerate geometry or parameter)")
+        self._needs_reset = False
+        return obs, {"time": 0.0}
 
     def command_from_action(self, action) -> np.ndarray:
         """The actuator command the env applies for ``action`` (validates and clips)."""
@@ -142,30 +189,36 @@ class ControlledEnv(gym.Env):
         return u
 
     def step(self, action):
+        self._require_reset()
         self.applied_command = self.command_from_action(action)
         u = self._actuator_command(self.applied_command)  # what the actuators receive (and metrics see)
-        bad_before = self._bad_state_count()
+        warnings_before = self._warning_counts()
         self._advance_physics(u, self.time)
         self._step_count += 1
-        diverged = self._bad_state_count() > bad_before or not (
-            np.isfinite(self.mj_data.qpos).all() and np.isfinite(self.mj_data.qvel).all()
-        )
-        info: dict[str, Any] = {"time": self.time, "diverged": bool(diverged)}
-        if diverged:
-            terms = {"divergence": -self.divergence_penalty}
-            terminated = True
-            obs = np.zeros(self.observation_space.shape, dtype=np.float32)
-        else:
+        cause = self._warning_problem(warnings_before) or self._state_problem()
+        if cause is None:
             self.classical_command = self._scenario_classical_command()
             terms = self._scenario_reward_terms(u)
             terminated = self._scenario_terminated()
             obs = self._scenario_observation()
+            cause = self._nonfinite_problem(obs, terms, self.classical_command)
+        info: dict[str, Any] = {"time": self.time, "diverged": cause is not None}
+        if cause is not None:
+            terms = {"divergence": -self.divergence_penalty}
+            terminated = True
+            obs = np.zeros(self.observation_space.shape, dtype=np.float32)
+            info["divergence"] = cause
         truncated = (not terminated) and self._step_count >= self.n_steps
         info["reward_terms"] = terms
         info.update(self._scenario_info())
         if terminated or truncated:
             info["metrics"] = self._scenario_metrics()
         return obs, float(sum(terms.values())), bool(terminated), bool(truncated), info
+
+    def _require_reset(self) -> None:
+        """Raise if the env has not been reset (fresh, unpickled, or its last reset failed)."""
+        if self._needs_reset:
+            raise RuntimeError(f"{type(self).__name__}.step() before reset(): call reset() first")
 
     def classical_episode(self, seed: int | None = 0) -> dict:
         """Run one whole episode with the zero residual (the classical controller) and return
@@ -180,23 +233,115 @@ class ControlledEnv(gym.Env):
                 break
         return {**info["metrics"], "diverged": bool(info["diverged"] or terminated)}
 
-    _BAD_STATE_WARNINGS = np.array([
-        int(mujoco.mjtWarning.mjWARN_BADQACC),
-        int(mujoco.mjtWarning.mjWARN_BADQVEL),
-        int(mujoco.mjtWarning.mjWARN_BADQPOS),
-    ])
+    _DIVERGENCE_WARNINGS = np.array([int(w) for w in DIVERGENCE_WARNINGS])
 
-    def _bad_state_count(self) -> int:
-        """MuJoCo's count of bad-state warnings; it resets the data by itself when one fires."""
-        return int(self.mj_data.warning.number[self._BAD_STATE_WARNINGS].sum())
+    def _warning_counts(self) -> np.ndarray:
+        """MuJoCo's counts of the DIVERGENCE_WARNINGS (reset to zero by ``mj_resetData``)."""
+        return self.mj_data.warning.number[self._DIVERGENCE_WARNINGS].copy()
+
+    def _warning_problem(self, before: np.ndarray) -> str | None:
+        """The MuJoCo warnings that fired since ``before``, in words, or None."""
+        fired = np.nonzero(self._warning_counts() > before)[0]
+        if fired.size == 0:
+            return None
+        names = [mujoco.mjtWarning(int(self._DIVERGENCE_WARNINGS[i])).name for i in fired]
+        return f"MuJoCo warning {', '.join(names)} (MuJoCo reset the state or discarded a command)"
+
+    def _state_problem(self) -> str | None:
+        """A non-finite state, or a control or applied force that is non-finite or beyond MuJoCo's
+        bound (it would discard the control, or integrate an absurd force), in words, or None."""
+        d = self.mj_data
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+            return "non-finite MuJoCo state (qpos/qvel)"
+        for name in ("ctrl", "qfrc_applied", "xfrc_applied"):
+            v = getattr(d, name)
+            if v.size and not (np.abs(v) <= MJ_MAXVAL).all():  # also False for NaN
+                return f"non-finite or huge (> {MJ_MAXVAL:g}) data.{name}"
+        return None
+
+    @staticmethod
+    def _nonfinite_problem(obs, terms: dict, classical) -> str | None:
+        """Which of observation, reward terms and classical command is non-finite, or None."""
+        if not np.isfinite(obs).all():
+            return "non-finite observation"
+        if not all(np.isfinite(v) for v in terms.values()):
+            return "non-finite reward"
+        if not np.isfinite(classical).all():
+            return "non-finite classical command"
+        return None
+
+    def __deepcopy__(self, memo):
+        """A true copy of the running env (see the module docstring); the renderer is not copied.
+
+        Without this, ``EzPickle``'s ``__getstate__`` would make ``deepcopy`` build a fresh,
+        un-reset env from the constructor arguments."""
+        new = type(self).__new__(type(self))
+        memo[id(self)] = new
+        for k, v in self.__dict__.items():
+            new.__dict__[k] = None if k == "_renderer" else copy.deepcopy(v, memo)
+        return new
+
+    # ---- rendering ----------------------------------------------------------------
+    #: size (pixels) of the images ``render()`` returns (the models' offscreen buffers are 640 x 480)
+    render_width: int = 640
+    render_height: int = 480
+    #: colour of the backdrop drawn behind the robot (RGBA): no image is a black void
+    render_backdrop_rgba: tuple[float, float, float, float] = (0.72, 0.78, 0.85, 1.0)
 
     def render(self):
+        """An RGB image (``render_height`` x ``render_width`` x 3, uint8) of the current state from
+        the scenario's camera, in front of a backdrop, with the scenario's extra drawings.
+
+        Everything drawn here is added to the renderer's scene, never to the MuJoCo model, so
+        rendering cannot change the physics."""
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.mj_model, 480, 640)
+            self._renderer = mujoco.Renderer(self.mj_model, self.render_height, self.render_width)
         self._renderer.update_scene(self.mj_data, camera=self._render_camera())
+        scene = self._renderer.scene
+        self._render_scene_extras(scene)
+        self._add_backdrop(scene)
         return self._renderer.render()
+
+    def _render_scene_extras(self, scene: mujoco.MjvScene) -> None:
+        """Hook: draw what the MuJoCo model does not show (e.g. cables whose forces are computed
+        in Python) into ``scene`` after ``update_scene``, with ``_scene_add``. Default: nothing."""
+
+    @staticmethod
+    def _scene_add(scene: mujoco.MjvScene, kind: mujoco.mjtGeom, rgba, *, size=(0.0, 0.0, 0.0),
+                   pos=(0.0, 0.0, 0.0), mat=None, start=None, end=None, width: float = 0.0) -> None:
+        """Append one visual-only geom to ``scene``: ``kind`` at ``pos`` (rotation ``mat``, 3 x 3),
+        or, given ``start`` and ``end``, a connector of that ``width`` (capsule, cylinder, line,
+        ...) between the two points. Ignored when the scene is full."""
+        if scene.ngeom >= scene.maxgeom:
+            return
+        g = scene.geoms[scene.ngeom]
+        rot = np.eye(3) if mat is None else np.asarray(mat, dtype=float)
+        mujoco.mjv_initGeom(g, int(kind), np.asarray(size, dtype=float), np.asarray(pos, dtype=float),
+                            rot.ravel(), np.asarray(rgba, dtype=np.float32))
+        if start is not None:
+            mujoco.mjv_connector(g, int(kind), float(width), np.asarray(start, dtype=float),
+                                 np.asarray(end, dtype=float))
+        scene.ngeom += 1
+
+    def _add_backdrop(self, scene: mujoco.MjvScene) -> None:
+        """A plane facing the camera, just beyond the model's bounding sphere (``stat.center``,
+        ``stat.extent``) and wider than the view: the floor of a top-down view, the wall behind
+        an oblique one. In the scene only, so every model keeps its own physics untouched."""
+        cams = scene.camera
+        eye = 0.5 * (np.asarray(cams[0].pos, dtype=float) + np.asarray(cams[1].pos, dtype=float))
+        fwd = np.asarray(cams[0].forward, dtype=float)
+        up = np.asarray(cams[0].up, dtype=float)
+        right = np.cross(fwd, up)
+        stat = self.mj_model.stat
+        depth = float(np.dot(np.asarray(stat.center) - eye, fwd)) + float(stat.extent)
+        near = float(cams[0].frustum_near)
+        half_h = max(abs(cams[0].frustum_top), abs(cams[0].frustum_bottom)) * depth / near
+        half_w = max(half_h * self.render_width / self.render_height, cams[0].frustum_width * depth / near)
+        self._scene_add(scene, mujoco.mjtGeom.mjGEOM_PLANE, self.render_backdrop_rgba,
+                        size=(2.0 * half_w, 2.0 * half_h, 1.0), pos=eye + depth * fwd,
+                        mat=np.column_stack([right, up, -fwd]))  # its normal faces the camera
 
     def close(self):
         if self._renderer is not None:

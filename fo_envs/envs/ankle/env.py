@@ -348,6 +348,7 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
         self.ankle.set_patient_moment(self.patient_moment(self.time))
 
     def step(self, action):
+        self._require_reset()
         self._step_patient()  # the patient's moment at t_k, held over the control period
         return super().step(action)
 

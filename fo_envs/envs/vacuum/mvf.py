@@ -28,6 +28,7 @@ evidence for the default (Case II's static hold).
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import clarabel
@@ -140,6 +141,14 @@ class MVFProblem:
         settings.input_sparse_dropzeros = False
         self._solver = clarabel.DefaultSolver(
             sparse.csc_matrix((self.n_var, self.n_var)), self.q, a, self._b, self.cones, settings)
+
+    def __deepcopy__(self, memo):
+        """A copy with its own Clarabel solver (solver objects cannot be copied; Clarabel does not
+        warm-start, so a solver rebuilt on the same data gives the same solutions)."""
+        new = MVFProblem(copy.deepcopy(self.grasp, memo), self._mu, self.torque_sign)
+        memo[id(self)] = new
+        new._b[:] = self._b
+        return new
 
     @staticmethod
     def _check_mu(mu: float) -> float:

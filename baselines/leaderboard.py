@@ -13,6 +13,8 @@ different conditions in different directories to compare them.
 
 from __future__ import annotations
 
+import functools
+import inspect
 import json
 import math
 import warnings
@@ -27,25 +29,52 @@ import numpy as np
 METRICS = ("ise", "ice", "e_max", "effort_max")
 
 
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def row_problem(row: Any) -> str | None:
+    """Why a decoded line cannot be a row (``None`` if it can). The runner writes non-finite
+    numbers as ``null``, so ``null`` is a missing value, not an error."""
+    if not isinstance(row, dict):
+        return f"a JSON {type(row).__name__}, not an object"
+    for key in ("env_id", "policy"):
+        if not isinstance(row.get(key), str):
+            return f"{key} must be a string, got {row.get(key)!r}"
+    for key in ("reward", *METRICS):
+        if row.get(key) is not None and not _is_number(row[key]):
+            return f"{key} must be a number or null, got {row[key]!r}"
+    if "seed" in row and not (isinstance(row["seed"], int) and not isinstance(row["seed"], bool)):
+        return f"seed must be an integer, got {row['seed']!r}"
+    if row.get("env_kwargs") is not None and not isinstance(row["env_kwargs"], dict):
+        return f"env_kwargs must be an object, got {row['env_kwargs']!r}"
+    return None
+
+
 def load_rows(directory: str | Path) -> list[dict[str, Any]]:
-    """All rows of all ``*.jsonl`` files under ``directory`` (malformed lines are skipped with a warning)."""
+    """All rows of all ``*.jsonl`` files under ``directory``. A line that is not UTF-8, not
+    JSON, or whose fields have the wrong types (``row_problem``) is skipped with a warning
+    naming its file and line, so one bad line never hides the rest of a board."""
     directory = Path(directory)
     if not directory.is_dir():
         raise ValueError(f"results directory {directory} does not exist")
     rows = []
     for path in sorted(directory.rglob("*.jsonl")):
-        for lineno, line in enumerate(path.read_text().splitlines(), start=1):
-            if not line.strip():
+        for lineno, raw in enumerate(path.read_bytes().splitlines(), start=1):
+            if not raw.strip():
                 continue
             try:
-                row = json.loads(line)
+                row = json.loads(raw.decode("utf-8"))
+            except UnicodeDecodeError as exc:
+                problem = f"not UTF-8 (byte {raw[exc.start]:#04x} at column {exc.start + 1})"
             except json.JSONDecodeError as exc:
-                warnings.warn(f"{path}:{lineno}: skipping malformed line ({exc})", stacklevel=2)
-                continue
-            if isinstance(row, dict) and "env_id" in row and "policy" in row:
+                problem = f"malformed JSON ({exc})"
+            else:
+                problem = row_problem(row)
+            if problem is None:
                 rows.append(row)
             else:
-                warnings.warn(f"{path}:{lineno}: skipping a line without env_id/policy", stacklevel=2)
+                warnings.warn(f"{path}:{lineno}: skipping the line: {problem}", stacklevel=2)
     return rows
 
 
@@ -61,10 +90,40 @@ def _mean_std(values: Iterable[Any]) -> tuple[float, float]:
 _POLICY_KWARGS = ("controller", "action_mode")
 
 
+@functools.cache
+def env_defaults(env_id: str) -> dict[str, Any]:
+    """The keyword defaults of a registered env's constructor, as JSON values (``{}`` for an id
+    gymnasium does not know, e.g. rows of an env that was since removed)."""
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
+    import fo_envs  # noqa: F401  (registers the ids)
+
+    try:
+        creator = load_env_creator(gym.spec(env_id).entry_point)
+        params = inspect.signature(creator).parameters.values()
+    except (gym.error.Error, ImportError, AttributeError, TypeError, ValueError):
+        return {}
+    return {p.name: json.loads(json.dumps(p.default)) for p in params
+            if p.default is not inspect.Parameter.empty and _json_value(p.default)}
+
+
+def _json_value(v) -> bool:
+    try:
+        json.dumps(v, allow_nan=False)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
 def board_name(row: dict[str, Any]) -> str:
     """The board a row belongs to: its env id, plus the conditions it ran under (the env
-    kwargs other than the controller and action mode), so that only like is compared."""
-    cond = {k: v for k, v in (row.get("env_kwargs") or {}).items() if k not in _POLICY_KWARGS}
+    kwargs other than the controller and action mode, and other than those equal to the env's
+    own defaults, so that the paper's case named explicitly is the paper's case), so that only
+    like is compared."""
+    defaults = env_defaults(row["env_id"])
+    cond = {k: v for k, v in (row.get("env_kwargs") or {}).items()
+            if k not in _POLICY_KWARGS and not (k in defaults and defaults[k] == v)}
     if not cond:
         return row["env_id"]
     return f"{row['env_id']} [" + ", ".join(f"{k}={v}" for k, v in sorted(cond.items())) + "]"

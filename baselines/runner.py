@@ -1,8 +1,9 @@
 """The evaluation runner: one function scores classical controllers and trained agents alike.
 
 ``evaluate(env_id, policy)`` runs episodes with seeds ``seed, seed+1, ...`` and
-returns one row (a dict) per episode; with ``out_dir`` the rows are appended as
-JSON lines to ``<out_dir>/results.jsonl``. The env is built
+returns one row (a dict) per episode; with ``out_dir`` the rows are written as
+JSON lines to ``<out_dir>/results.jsonl``, replacing the rows already there that measure the
+same thing (``row_key``), so that evaluating twice never counts a seed twice. The env is built
 
 * for a classical controller name: with ``controller=name``;
 * for a trained model: with the ``env_kwargs`` of its sidecar (the env it was
@@ -12,7 +13,8 @@ JSON lines to ``<out_dir>/results.jsonl``. The env is built
 and ``env_kwargs`` given here are applied on top (e.g. ``payload_mass=0.5`` to
 test a policy off its training conditions).
 
-Row keys: ``env_id, policy, policy_kind, controller, action_mode, seed, reward,
+Row keys: ``env_id, policy, policy_kind, policy_sha256`` (a model file's content hash),
+``policy_seed`` (the ``random`` policy's generator seed), ``controller, action_mode, seed, reward,
 length, diverged``, every entry of the last step's ``info["metrics"]`` (flattened,
 floats; non-finite values are written as ``null`` to keep the file valid JSON),
 ``env_kwargs, command`` (the command that produced the model, from its sidecar),
@@ -22,9 +24,12 @@ floats; non-finite values are written as ``null`` to keep the file valid JSON),
 from __future__ import annotations
 
 import datetime as _dt
+import hashlib
 import json
 import math
+import os
 import subprocess
+import tempfile
 from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
@@ -36,6 +41,8 @@ import numpy as np
 import fo_envs  # noqa: F401  (registers the ids)
 from baselines.policies import (
     OTHER_POLICIES,
+    AgentPolicy,
+    RandomPolicy,
     load_sidecar,
     make_policy,
     model_file,
@@ -47,9 +54,48 @@ RESULTS_FILE = "results.jsonl"
 _VERSIONED = ("fo-envs", "gymnasium", "mujoco", "numpy", "stable-baselines3")
 #: row keys written by the runner itself (a metric with one of these names is prefixed "metric_")
 ROW_KEYS = (
-    "env_id", "policy", "policy_kind", "controller", "action_mode", "seed", "reward", "length",
-    "diverged", "env_kwargs", "command", "versions", "git_commit", "git_dirty", "timestamp",
+    "env_id", "policy", "policy_kind", "policy_sha256", "policy_seed", "controller", "action_mode",
+    "seed", "reward", "length", "diverged", "env_kwargs", "command", "versions", "git_commit",
+    "git_dirty", "timestamp",
 )
+#: the row keys that make two rows the same measurement (see ``row_key``)
+IDENTITY_KEYS = ("env_id", "policy", "policy_sha256", "policy_seed", "env_kwargs", "seed")
+
+
+def row_key(row: Mapping[str, Any]) -> str:
+    """What a row measures: env, policy (a model's file and content hash; the random policy's
+    generator seed, since its episodes depend on it), the env kwargs and the episode seed.
+    Versions, commit and time are left out on purpose: re-running a measurement with another
+    build replaces the old row instead of pooling both."""
+    return json.dumps([row.get(k) for k in IDENTITY_KEYS], sort_keys=True)
+
+
+def file_sha256(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with Path(path).open("rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def check_out_dir(out_dir: str | Path) -> Path:
+    """``<out_dir>/results.jsonl``, after checking that it can be written (the directory is
+    created); raises ``ValueError`` naming the problem. Called before any episode runs, so that
+    a bad ``out_dir`` never costs an evaluation."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out/out_dir {str(out)!r} is an existing file; it must be a directory "
+                         f"(the rows go to {str(out / RESULTS_FILE)!r})")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"cannot create the results directory {str(out)!r}: {exc.strerror or exc}") from exc
+    path = out / RESULTS_FILE
+    if path.exists() and not path.is_file():
+        raise ValueError(f"{str(path)!r} exists and is not a file; remove it or choose another directory")
+    if not os.access(out, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.R_OK | os.W_OK)):
+        raise ValueError(f"the results directory {str(out)!r} is not writable")
+    return path
 
 
 def package_versions() -> dict[str, str]:
@@ -188,11 +234,13 @@ def evaluate(
 ) -> list[dict[str, Any]]:
     """Score a policy over ``episodes`` episodes (seeds ``seed .. seed+episodes-1``).
 
-    Returns the rows (see the module docstring); with ``out_dir`` also appends
-    them to ``<out_dir>/results.jsonl`` (one JSON object per line).
+    Returns the rows (see the module docstring); with ``out_dir`` also writes them to
+    ``<out_dir>/results.jsonl`` (one JSON object per line; see ``write_rows``), after checking
+    before the first episode that the file can be written.
     """
     if int(episodes) < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes!r}")
+    results_path = None if out_dir is None else check_out_dir(out_dir)
     kwargs, sidecar = resolve_env_kwargs(env_id, policy_name_or_path, env_kwargs)
     env = gym.make(env_id, **kwargs)
     try:
@@ -202,6 +250,8 @@ def evaluate(
             "env_id": env_id,
             "policy": policy.name,
             "policy_kind": policy.kind,
+            "policy_sha256": file_sha256(policy.path) if isinstance(policy, AgentPolicy) else None,
+            "policy_seed": policy.seed if isinstance(policy, RandomPolicy) else None,
             "controller": getattr(base, "controller_name", None),
             "action_mode": getattr(base, "action_mode", None),
         }
@@ -232,16 +282,110 @@ def evaluate(
                 seeds.set_postfix(reward=f"{ep['reward']:.4g}")
     finally:
         env.close()
-    if out_dir is not None:
-        write_rows(rows, Path(out_dir) / RESULTS_FILE)
+    if results_path is not None:
+        write_rows(rows, results_path)
     return rows
 
 
-def write_rows(rows: list[dict[str, Any]], path: str | Path) -> Path:
-    """Append rows as JSON lines (strict JSON: NaN/inf become null)."""
+def write_rows(rows: list[dict[str, Any]], path: str | Path) -> int:
+    """Write rows as JSON lines (strict JSON: NaN/inf become null) into ``path``, replacing the
+    lines there with the same ``row_key``; other lines, unreadable ones included, are kept as
+    they are. The file is rewritten through a temporary file and renamed, so an interrupted
+    write never leaves half a file. Returns the number of rows replaced."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("a") as f:
-        for row in rows:
-            f.write(json.dumps(_jsonable(row), allow_nan=False) + "\n")
-    return path
+    new = [json.dumps(_jsonable(row), allow_nan=False) for row in rows]
+    keys = {row_key(json.loads(line)) for line in new}
+    kept, replaced = [], 0
+    if path.exists():
+        for line in path.read_bytes().decode("utf-8", errors="surrogateescape").splitlines():
+            try:
+                old = json.loads(line)
+            except ValueError:
+                old = None
+            if isinstance(old, dict) and row_key(old) in keys:
+                replaced += 1
+            elif line.strip():
+                kept.append(line)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", errors="surrogateescape") as f:
+            f.writelines(line + "\n" for line in [*kept, *new])
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return replaced
+
+
+# ---- the published boards -------------------------------------------------------------
+#: the file in an agent's directory that lists the boards it is published on (see ``published_plan``)
+BOARDS_FILE = "boards.json"
+
+
+def _agent_boards(sidecar: Mapping[str, Any], boards_file: Path) -> list[dict[str, Any]]:
+    """An agent's boards: its ``boards.json`` if there is one, else its training conditions
+    (the sidecar's env kwargs) with every classical controller of the env beside it when they
+    are not the defaults (under the defaults they are on the env's default board already)."""
+    if boards_file.is_file():
+        boards = json.loads(boards_file.read_text())
+        if not isinstance(boards, list) or not all(isinstance(b, dict) for b in boards):
+            raise ValueError(f"{boards_file} must hold a JSON list of objects (one per board)")
+        return boards
+    trained = sidecar_env_kwargs(dict(sidecar))
+    cond = {k: v for k, v in trained.items() if k not in ("controller", "action_mode")}
+    classical = list(env_spec(sidecar["env_id"]).controllers) if cond else []
+    return [{"env_kwargs": cond, "policies": ["agent", *classical]}]
+
+
+def published_plan(agents_dir: str | Path = "results/agents", episodes: int = 3) -> list[dict[str, Any]]:
+    """Every evaluation behind the published boards, in the order ``scripts/main.sh`` runs them:
+    each registered env with each of its classical controllers under the defaults (the paper's
+    case), then each published agent (a ``.zip`` beside its JSON sidecar under ``agents_dir``)
+    on its boards. A ``boards.json`` beside an agent lists its boards when its training
+    conditions are not where it is judged (e.g. the cable robot's agent trains on 2.5 s
+    episodes and is judged on the paper's 4 s case): a list of ``{"env_kwargs": {...},
+    "policies": ["agent", <classical name>, ...], "episodes": N, "seed": S}`` (``episodes`` and
+    ``seed`` optional). Each item: ``env_id, policy, episodes, seed, env_kwargs`` (the
+    ``--env-kwarg`` values; the runner applies them over a model's sidecar)."""
+    plan = [{"env_id": env_id, "policy": c, "episodes": episodes, "seed": 0, "env_kwargs": {}}
+            for env_id, spec in fo_envs.ENVS.items() for c in spec.controllers]
+    for model in sorted(Path(agents_dir).glob("*/*.zip")):
+        sidecar = load_sidecar(model)
+        if not sidecar:
+            continue  # not a published agent (e.g. a checkpoint without a sidecar)
+        for board in _agent_boards(sidecar, model.parent / BOARDS_FILE):
+            for policy in board.get("policies", ["agent"]):
+                plan.append({
+                    "env_id": sidecar["env_id"],
+                    "policy": str(model) if policy == "agent" else policy,
+                    "episodes": int(board.get("episodes", episodes)),
+                    "seed": int(board.get("seed", 0)),
+                    "env_kwargs": dict(board.get("env_kwargs") or {}),
+                })
+    return plan
+
+
+def plan_command(item: Mapping[str, Any], out_dir: str | Path) -> list[str]:
+    """The ``fo-envs eval`` command line of one ``published_plan`` item."""
+    cmd = ["fo-envs", "eval", item["env_id"], "--policy", str(item["policy"]),
+           "--episodes", str(item["episodes"]), "--seed", str(item["seed"]), "--out", str(out_dir),
+           "--no-progress"]
+    return cmd + [f"--env-kwarg={k}={json.dumps(v)}" for k, v in item["env_kwargs"].items()]
+
+
+def planned_keys(plan: list[Mapping[str, Any]]) -> list[str]:
+    """The ``row_key`` of every row the plan writes (without running it)."""
+    keys = []
+    for item in plan:
+        kwargs, _ = resolve_env_kwargs(item["env_id"], item["policy"], item["env_kwargs"])
+        classical = item["policy"] in env_spec(item["env_id"]).controllers
+        path = None if classical else model_file(item["policy"])
+        base = {
+            "env_id": item["env_id"], "policy": str(item["policy"]),
+            "policy_sha256": file_sha256(path) if path is not None else None,
+            "policy_seed": item["seed"] if item["policy"] == "random" else None,
+            "env_kwargs": _jsonable(kwargs),
+        }
+        keys += [row_key({**base, "seed": s}) for s in range(item["seed"], item["seed"] + item["episodes"])]
+    return keys

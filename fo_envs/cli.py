@@ -90,7 +90,8 @@ def cmd_eval(args, parser) -> int:
         parser.error(str(exc))
     for env_id, entries in aggregate(rows).items():
         print(format_table(env_id, entries))
-    print(f"appended {len(rows)} rows to {args.out}/{RESULTS_FILE}")
+    print(f"wrote {len(rows)} rows to {args.out}/{RESULTS_FILE} (replacing earlier rows of the same "
+          f"policy, env kwargs and seeds)")
     return 0
 
 
@@ -165,13 +166,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("list", help="env ids, their classical controllers and papers")
     p.set_defaults(func=cmd_list, subparser=p)
 
-    p = sub.add_parser("eval", help="evaluate a policy; append rows to DIR/results.jsonl")
+    p = sub.add_parser("eval", help="evaluate a policy; write its rows to DIR/results.jsonl")
     p.add_argument("env_id", metavar="ENV_ID", help=f"one of: {ids}")
     p.add_argument("--policy", required=True, metavar="NAME_OR_PATH",
                    help="a classical controller (see `list`), zero, random, or an SB3 model .zip")
     p.add_argument("--episodes", type=int, default=5)
     p.add_argument("--seed", type=int, default=0, help="episodes use seeds SEED .. SEED+N-1")
-    p.add_argument("--out", default="runs", metavar="DIR", help="results directory (default: runs)")
+    p.add_argument("--out", default="runs", metavar="DIR",
+                   help="results directory (default: runs); a row replaces the row there with the "
+                        "same env, policy, env kwargs and seed")
     p.add_argument("--env-kwarg", action="append", metavar="KEY=VALUE",
                    help="env keyword argument (JSON or Python literal values), repeatable")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -68,6 +68,42 @@ def test_board_name_ignores_policy_kwargs():
     assert board_name(row(A, "m", 0, 0, 0, 0, 0, env_kwargs=kwargs)) == f"{A} [case=contact]"
 
 
+def test_board_name_leaves_out_conditions_equal_to_the_defaults():
+    cdpr = "fo_envs/CableFailureRecovery-v0"
+    paper = {"break_time_range": None, "start_range": 0.0, "duration": 4.0, "controller": "nmpc"}
+    assert board_name(row(cdpr, "m", 0, 0, 0, 0, 0, env_kwargs=paper)) == cdpr
+    other = {**paper, "duration": 2.5, "break_time_range": [0.05, 0.5]}
+    assert board_name(row(cdpr, "m", 0, 0, 0, 0, 0, env_kwargs=other)) == (
+        f"{cdpr} [break_time_range=[0.05, 0.5], duration=2.5]")
+
+
+GOOD = json.dumps(ROWS[0])
+
+
+@pytest.mark.parametrize("bad, problem", [
+    (json.dumps({**ROWS[0], "reward": "-5.0"}).encode(), "reward must be a number"),
+    (json.dumps({**ROWS[0], "reward": True}).encode(), "reward must be a number"),
+    (json.dumps({**ROWS[0], "env_id": None}).encode(), "env_id must be a string"),
+    (json.dumps({**ROWS[0], "policy": 3}).encode(), "policy must be a string"),
+    (json.dumps({**ROWS[0], "ise": [1.0]}).encode(), "ise must be a number"),
+    (json.dumps({**ROWS[0], "ice": "big"}).encode(), "ice must be a number"),
+    (json.dumps({**ROWS[0], "seed": "0"}).encode(), "seed must be an integer"),
+    (json.dumps({**ROWS[0], "env_kwargs": ["a"]}).encode(), "env_kwargs must be an object"),
+    (GOOD.encode()[:-1] + b', "note": "\xff"}', "not UTF-8 (byte 0xff"),
+    (b"[1, 2]", "a JSON list"),
+    (b'{"env_id": "x"', "malformed JSON"),
+])
+def test_a_badly_typed_line_is_skipped_with_file_and_line(tmp_path, capsys, bad, problem):
+    path = tmp_path / "r.jsonl"
+    path.write_bytes(b"\n".join([GOOD.encode(), bad, json.dumps(ROWS[2]).encode()]) + b"\n")
+    with pytest.warns(UserWarning, match="skipping") as record:
+        table = leaderboard(tmp_path)
+    (w,) = record
+    assert str(w.message).startswith(f"{path}:2: ") and problem in str(w.message)
+    assert sorted(e["policy"] for e in table[A]) == ["kd", "kdhd"]  # the rest of the board
+    assert "kdhd" in capsys.readouterr().out
+
+
 def test_load_rows_recursive_and_tolerant(results):
     (results / "bad.jsonl").write_text('{"env_id": "x"\n')
     with pytest.warns(UserWarning, match="malformed"):

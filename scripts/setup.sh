@@ -25,5 +25,6 @@ if ! python -c 'import torch, sys; sys.exit(0 if torch.__version__.startswith("2
   pip install -q --upgrade pip
   pip install -q torch==2.13.0
 fi
-pip install -q -e '.[train,dev,tensorboard,video]'
+# -c constraints.txt: the exact versions the published results were made with (see that file)
+pip install -q -c constraints.txt -e '.[train,dev,tensorboard,video]'
 export MUJOCO_GL=${MUJOCO_GL:-egl}

@@ -51,7 +51,9 @@ from baselines.policies import (
 from fo_envs.registry import env_spec
 
 RESULTS_FILE = "results.jsonl"
-_VERSIONED = ("fo-envs", "gymnasium", "mujoco", "numpy", "stable-baselines3")
+#: the packages whose versions decide a result (constraints.txt pins them for the published rows)
+_VERSIONED = ("fo-envs", "gymnasium", "mujoco", "numpy", "scipy", "stable-baselines3", "torch", "pettingzoo",
+              "daqp", "clarabel", "cvxpy")
 #: row keys written by the runner itself (a metric with one of these names is prefixed "metric_")
 ROW_KEYS = (
     "env_id", "policy", "policy_kind", "policy_sha256", "policy_seed", "controller", "action_mode",

@@ -35,14 +35,17 @@ this is a small NumPy implementation of the parts the leaderboard needs.
   the same seed), so reward, score and improvement intervals are drawn on the same
   bootstrap samples.
 * **Normalised score** of an episode: ``(R - R_0) / (R_1 - R_0)``, where ``R_0`` is the
-  return of the best classical controller on that same episode (score 0) and ``R_1`` is
+  return of the best classical controller on that same episode (score 0; one controller
+  per env, chosen by the caller, e.g. the highest mean test return) and ``R_1`` is
   the reference return that scores 1, given by the caller per env (a scalar, or one
   value per episode; it must exceed ``R_0`` on every episode).
 * **Probability of improvement**: ``P(R > R_0)`` on the same test episode, ties counted
   1/2: the mean over runs and episodes of ``w_ij = [R_ij > R_0j] + 0.5 [R_ij == R_0j]``.
   Paired: an agent is compared with the classical controller on the episode it was run
   on, never with another episode, so easy and hard episodes do not blur the comparison.
-  Its interval is the stratified bootstrap of ``w`` (the pairs travel together).
+  Its interval is the stratified bootstrap of ``w`` (the pairs travel together). This is
+  rliable's probability of improvement with the test episodes as its tasks and the
+  deterministic classical controller as a one-run opponent.
 * **Violation rate**: the fraction of (run, episode) pairs whose episode cost (the sum
   of ``info["cost"]``) is above 0, with the same bootstrap.
 """

@@ -1,7 +1,8 @@
 """Train a residual agent on top of a classical controller.
 
 ``train("fo_envs/ScaraTracking-v0", algo="sac", base="kdhd", steps=200_000)``
-builds the env with ``controller=base, action_mode="residual"``: the agent's
+builds the env with ``controller=base, action_mode="residual"`` (``base`` defaults
+to the env's own default controller, ``ENVS[env_id].default_controller``): the agent's
 action in [-1, 1]^m is scaled by ``residual_scale`` and *added* to the classical
 command, so the zero action is the classical controller exactly.
 
@@ -38,8 +39,20 @@ Outputs, in ``out_dir``: ``<name>.zip`` (the SB3 model), ``<name>.json`` (the
 sidecar: algo, env_id, base, env_kwargs, steps, seed, command,
 hyperparameters, versions, wall time), ``progress.csv`` and ``log.txt`` (SB3
 logger: csv + stdout), ``monitor.csv`` (per-episode raw reward and length),
-``checkpoints/`` and, with ``eval_freq``, ``best_model.zip`` and
-``evaluations.npz``. ``name`` is ``<env name>_<base>_<algo>_seed<seed>``.
+``checkpoints/``, TensorBoard event files when ``tensorboard`` is installed (the
+``tensorboard`` extra; ``tensorboard --logdir <out_dir>``) and, with ``eval_freq``,
+``best_model.zip`` and ``evaluations.npz``. ``name`` is
+``<env name>_<base>_<algo>_seed<seed>``.
+
+Every ``log_every`` steps (default 1000) :class:`agents.callbacks.RewardLogCallback`
+logs the env's mean reward per step, the mean return of the episodes finished so far,
+the elapsed time and the ETA (SB3 itself logs only at episode ends, and an episode
+can be thousands of steps).
+
+A run writes into a hidden staging folder beside ``out_dir``
+(``.<out_dir name>.partial-XXXX``) and moves its files into ``out_dir`` only when it has
+finished, so a failed or interrupted run leaves ``out_dir`` as it was (and no
+half-written folder that looks like a result); the staging folder is removed.
 
 Seeding: the model (torch, numpy, random), the env reset and the action space
 are seeded with ``seed``; torch runs with one thread (set in ``train``, recorded
@@ -50,8 +63,12 @@ library versions, only on the same setup.
 from __future__ import annotations
 
 import json
+import os
 import platform
+import secrets
 import shlex
+import shutil
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -124,8 +141,11 @@ def _env_spec(env_id: str):
     return ENVS[env_id]
 
 
-def _check_inputs(env_id: str, algo: str, base: str, steps, seed, env_kwargs, eval_freq):
+def _check_inputs(env_id: str, algo: str, base: str | None, steps, seed, env_kwargs, eval_freq):
+    """Validate the arguments; return ``(base, env kwargs)`` with ``base`` resolved to the env's default."""
     spec = _env_spec(env_id)
+    if base is None:
+        base = spec.default_controller
     if algo not in ALGOS:
         raise ValueError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
     if base not in spec.controllers:
@@ -147,7 +167,7 @@ def _check_inputs(env_id: str, algo: str, base: str, steps, seed, env_kwargs, ev
                 f"env_kwargs[{key!r}]={env_kwargs[key]!r} conflicts with training a residual agent on "
                 f"base={base!r}; valid: {want!r} (or leave it out)"
             )
-    return {**env_kwargs, "controller": base, "action_mode": "residual"}
+    return base, {**env_kwargs, "controller": base, "action_mode": "residual"}
 
 
 def model_name(env_id: str, algo: str, base: str, seed: int) -> str:
@@ -270,7 +290,7 @@ def reconstruct_command(env_id, algo, base, steps, seed, out_dir, eval_freq=None
 def train(
     env_id: str,
     algo: str = "sac",
-    base: str = "kdhd",
+    base: str | None = None,
     steps: int = 200_000,
     seed: int = 0,
     out_dir: str | Path = "runs/agents",
@@ -279,25 +299,32 @@ def train(
     command: str | None = None,
     eval_freq: int | None = None,
     reward_scale: float | None = None,
+    log_every: int = 1000,
+    callbacks: list | None = None,
 ) -> Path:
     """Train a residual ``algo`` agent on ``base`` in ``env_id``; return the path of the saved ``.zip``.
 
-    ``env_kwargs`` are passed to ``gym.make`` (``controller=base`` and
+    ``base`` (default: the env's default controller) is the classical controller under
+    the residual. ``env_kwargs`` are passed to ``gym.make`` (``controller=base`` and
     ``action_mode="residual"`` are added; conflicting values raise ``ValueError``).
     ``command`` is recorded in the sidecar (default: the equivalent ``fo-envs train``
     line). ``eval_freq`` (steps) adds a deterministic evaluation episode every
     ``eval_freq`` steps and keeps ``best_model.zip``. ``reward_scale`` overrides the
     algorithm's default (100, sized for the SCARA's ~-3e-3 per-step reward): the learner
     sees ``reward_scale * r``; pick it so that scaled per-step rewards are of order 0.1-1.
+    ``progress`` shows SB3's progress bar (it needs ``tqdm`` and ``rich``; without them the
+    run goes on without a bar and says so in one line). ``log_every`` (steps) sets the
+    cadence of the reward / ETA log. ``callbacks`` are extra SB3 callbacks, run after the
+    built-in ones.
     """
     return train_model(env_id, algo, base, steps, seed, out_dir, env_kwargs, progress, command, eval_freq,
-                       reward_scale)[1]
+                       reward_scale, log_every, callbacks)[1]
 
 
 def train_model(
     env_id: str,
     algo: str = "sac",
-    base: str = "kdhd",
+    base: str | None = None,
     steps: int = 200_000,
     seed: int = 0,
     out_dir: str | Path = "runs/agents",
@@ -306,61 +333,136 @@ def train_model(
     command: str | None = None,
     eval_freq: int | None = None,
     reward_scale: float | None = None,
+    log_every: int = 1000,
+    callbacks: list | None = None,
 ):
     """As :func:`train`, but return ``(model, zip_path, sidecar)`` with the in-memory model."""
     if reward_scale is not None and not (np.isfinite(reward_scale) and reward_scale > 0):
         raise ValueError(f"reward_scale must be finite and > 0, got {reward_scale!r}")
+    if isinstance(log_every, bool) or not isinstance(log_every, (int, np.integer)) or log_every <= 0:
+        raise ValueError(f"log_every must be a positive integer (steps), got {log_every!r}")
     algo = algo.lower() if isinstance(algo, str) else algo
-    full_kwargs = _check_inputs(env_id, algo, base, steps, seed, env_kwargs, eval_freq)
+    base, full_kwargs = _check_inputs(env_id, algo, base, steps, seed, env_kwargs, eval_freq)
     steps, seed = int(steps), int(seed)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out_dir {str(out)!r} exists and is not a folder; valid: a new or existing folder")
 
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.logger import configure
 
+    from agents.callbacks import RewardLogCallback
+
     torch.set_num_threads(TORCH_THREADS)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     name = model_name(env_id, algo, base, seed)
     hp = dict(DEFAULT_HYPERPARAMETERS[algo])
     if reward_scale is not None:
         hp["reward_scale"] = float(reward_scale)
+    if progress and not _progress_bar_available():
+        print("fo-envs train: no progress bar (it needs tqdm and rich: pip install 'fo-envs[train]'); "
+              f"the reward log still comes every {log_every} steps", file=sys.stderr)
+        progress = False
+    formats = ["stdout", "csv", "log"] + (["tensorboard"] if _tensorboard_available() else [])
 
-    env = make_env(env_id, full_kwargs, str(out / "monitor.csv"), hp["reward_scale"])
-    model = _build_model(algo, env, hp, seed)
-    model.set_logger(configure(str(out), ["stdout", "csv", "log"]))
+    stage = _staging_dir(out)
+    env = eval_env = model = None
+    try:
+        env = make_env(env_id, full_kwargs, str(stage / "monitor.csv"), hp["reward_scale"])
+        model = _build_model(algo, env, hp, seed)
+        model.set_logger(configure(str(stage), formats))
+        print(f"training into {stage} (moved to {out} when the run has finished)"
+              + ("; TensorBoard: tensorboard --logdir " + str(out) if "tensorboard" in formats else ""))
+        run_callbacks = [RewardLogCallback(log_every, hp["reward_scale"]),
+                         CheckpointCallback(save_freq=max(steps // 10, 1000),
+                                            save_path=str(stage / "checkpoints"), name_prefix=name)]
+        if eval_freq is not None:
+            eval_env = make_env(env_id, full_kwargs)
+            run_callbacks.append(EvalCallback(eval_env, eval_freq=eval_freq, n_eval_episodes=1,
+                                              deterministic=True, best_model_save_path=str(stage),
+                                              log_path=str(stage), verbose=1))
+        run_callbacks += list(callbacks or ())
+        commit = _git_commit()
+        t0 = time.time()
+        model.learn(total_timesteps=steps, callback=CallbackList(run_callbacks), progress_bar=progress)
+        wall = time.time() - t0
 
-    callbacks = [CheckpointCallback(save_freq=max(steps // 10, 1000), save_path=str(out / "checkpoints"),
-                                    name_prefix=name)]
-    if eval_freq is not None:
-        eval_env = make_env(env_id, full_kwargs)
-        callbacks.append(EvalCallback(eval_env, eval_freq=eval_freq, n_eval_episodes=1, deterministic=True,
-                                      best_model_save_path=str(out), log_path=str(out), verbose=1))
-    commit = _git_commit()
-    t0 = time.time()
-    model.learn(total_timesteps=steps, callback=CallbackList(callbacks), progress_bar=progress)
-    wall = time.time() - t0
+        model.save(stage / f"{name}.zip")
+        sidecar = {
+            "name": name,
+            "algo": algo,
+            "env_id": env_id,
+            "base": base,
+            "env_kwargs": full_kwargs,
+            "steps": steps,
+            "seed": seed,
+            "command": command if command is not None else reconstruct_command(
+                env_id, algo, base, steps, seed, out_dir, eval_freq, full_kwargs, reward_scale),
+            "hyperparameters": {**hp, "policy": "MlpPolicy", "eval_freq": eval_freq},
+            "versions": _versions(),
+            "git_commit": commit,
+            "torch_threads": TORCH_THREADS,
+            "wall_time_s": round(wall, 2),
+            "steps_per_s": round(steps / wall, 2) if wall > 0 else None,
+            "model": f"{name}.zip",
+        }
+        (stage / f"{name}.json").write_text(json.dumps(sidecar, indent=2, default=str) + "\n")
+    except BaseException:  # an error or Ctrl-C: nothing of this run stays behind
+        _close(env, eval_env, model)
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    _close(env, eval_env, model)  # flush monitor.csv, progress.csv and the event files before the move
+    _move_into(stage, out)
+    return model, out / f"{name}.zip", sidecar
 
-    zip_path = out / f"{name}.zip"
-    model.save(zip_path)
-    sidecar = {
-        "name": name,
-        "algo": algo,
-        "env_id": env_id,
-        "base": base,
-        "env_kwargs": full_kwargs,
-        "steps": steps,
-        "seed": seed,
-        "command": command if command is not None else reconstruct_command(
-            env_id, algo, base, steps, seed, out_dir, eval_freq, full_kwargs, reward_scale),
-        "hyperparameters": {**hp, "policy": "MlpPolicy", "eval_freq": eval_freq},
-        "versions": _versions(),
-        "git_commit": commit,
-        "torch_threads": TORCH_THREADS,
-        "wall_time_s": round(wall, 2),
-        "steps_per_s": round(steps / wall, 2) if wall > 0 else None,
-        "model": zip_path.name,
-    }
-    zip_path.with_suffix(".json").write_text(json.dumps(sidecar, indent=2, default=str) + "\n")
-    env.close()
-    return model, zip_path, sidecar
+
+def _progress_bar_available() -> bool:
+    """SB3's progress bar is ``tqdm.rich``: both packages must import."""
+    try:
+        import rich  # noqa: F401
+        import tqdm  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _tensorboard_available() -> bool:
+    try:
+        import tensorboard  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _staging_dir(out: Path) -> Path:
+    """A fresh hidden folder beside ``out`` (same filesystem, so the final move is a rename)."""
+    target = out.resolve()
+    target.parent.mkdir(parents=True, exist_ok=True)
+    # not tempfile.mkdtemp: its 0700 mode would become out_dir's on the rename; mkdir honours the umask
+    stage = target.parent / f".{target.name}.partial-{os.getpid()}-{secrets.token_hex(4)}"
+    stage.mkdir()
+    return stage
+
+
+def _close(env, eval_env, model) -> None:
+    for e in (env, eval_env):
+        if e is not None:
+            e.close()
+    logger = getattr(model, "logger", None)  # None if the model failed before set_logger
+    if logger is not None:
+        logger.close()
+
+
+def _move_into(src: Path, dst: Path) -> None:
+    """Move ``src``'s contents into ``dst`` and remove ``src``: same-named files are replaced,
+    folders merged (a rerun into a published folder updates it); a new ``dst`` is one rename."""
+    if not dst.exists():
+        os.replace(src, dst)
+        return
+    for item in sorted(src.iterdir()):
+        target = dst / item.name
+        if item.is_dir() and target.is_dir():
+            _move_into(item, target)
+        else:
+            os.replace(item, target)
+    src.rmdir()

@@ -72,6 +72,7 @@ def test_unknown_env_id_lists_valid_ids(command, capsys):
     (["eval", ENV_ID, "--policy", "kd", "--episodes", "0"], "--episodes"),
     (["train", ENV_ID, "--base", "pid"], "unknown --base 'pid'"),
     (["train", ENV_ID, "--algo", "dqn"], "invalid choice"),
+    (["train", ENV_ID, "--log-every", "0"], "--log-every must be >= 1"),
     (["reproduce", "nope"], "unknown scenario 'nope'"),
     (["leaderboard", "/nonexistent/dir"], "does not exist"),
     ([], "required"),
@@ -95,7 +96,7 @@ def test_train_calls_agents(monkeypatch, tmp_path, capsys):
     ((env_id, kwargs),) = calls
     assert env_id == ENV_ID
     assert kwargs == {"algo": "td3", "base": "kd", "steps": 1000, "seed": 2, "out_dir": str(tmp_path),
-                      "env_kwargs": None, "progress": True,
+                      "env_kwargs": None, "progress": True, "log_every": 1000,
                       "command": f"fo-envs train {ENV_ID} --algo td3 --base kd --steps 1000 --seed 2 "
                                  f"--out {tmp_path}"}
     assert "model.zip" in capsys.readouterr().out
@@ -130,3 +131,58 @@ def test_train_passes_env_kwargs(monkeypatch, tmp_path):
     assert "reward_scale" not in calls[0]
     assert main(["train", ENV_ID, "--steps", "10", "--out", str(tmp_path), "--reward-scale", "2.5"]) == 0
     assert calls[1]["reward_scale"] == 2.5
+
+
+def test_train_without_base_uses_the_envs_default(monkeypatch, tmp_path):
+    calls = []
+    fake_train = lambda env_id, **kw: calls.append(kw) or tmp_path / "m.zip"  # noqa: E731
+    monkeypatch.setitem(sys.modules, "agents.train", types.SimpleNamespace(train=fake_train))
+    assert main(["train", "fo_envs/InertialAxis-v0", "--steps", "10", "--out", str(tmp_path),
+                 "--log-every", "7"]) == 0
+    assert calls[0]["base"] == ENVS["fo_envs/InertialAxis-v0"].default_controller == "pdd"
+    assert calls[0]["log_every"] == 7
+
+
+def test_train_interrupted_exits_130(monkeypatch, tmp_path, capsys):
+    def interrupted(env_id, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setitem(sys.modules, "agents.train", types.SimpleNamespace(train=interrupted))
+    assert main(["train", ENV_ID, "--steps", "10", "--out", str(tmp_path / "agents")]) == 130
+    assert "interrupted" in capsys.readouterr().err
+
+
+def test_version(capsys):
+    from importlib.metadata import version
+
+    assert exit_code(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"fo-envs {version('fo-envs')}"
+
+
+def _subparsers():
+    import argparse
+
+    from fo_envs.cli import build_parser
+
+    (action,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    return action.choices
+
+
+@pytest.mark.parametrize("command", sorted(_subparsers()))
+def test_numeric_options_show_their_defaults_in_help(command, capsys):
+    parser = _subparsers()[command]
+    numeric = [a for a in parser._actions if a.option_strings and a.type in (int, float)]
+    for action in numeric:
+        assert action.help and "default" in action.help, (command, action.option_strings[0], action.help)
+    assert exit_code([command, "--help"]) == 0
+    out = " ".join(capsys.readouterr().out.split())  # argparse wraps the help text
+    for action in numeric:
+        if action.default is not None:  # shown as a number, e.g. "(default: 200000)"
+            assert f"(default: {action.default})" in out, (command, action.option_strings[0])
+
+
+@pytest.mark.parametrize("command", ["reproduce", "bench"])
+def test_json_help_says_what_it_prints(command, capsys):
+    assert exit_code([command, "--help"]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "--json print" in out and "JSON object" in out

@@ -54,6 +54,18 @@ def _check_env_id(parser: argparse.ArgumentParser, env_id: str) -> None:
         parser.error(f"unknown env id {env_id!r}; valid: {', '.join(ENVS)}")
 
 
+def _version() -> str:
+    """The installed distribution's version (what pip reports), else the source tree's."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("fo-envs")
+    except PackageNotFoundError:
+        from fo_envs import __version__
+
+        return f"{__version__} (not installed)"
+
+
 def _scenarios() -> list[str]:
     """Scenarios ``reproduce`` knows (from ``fo_envs.reproduce.SCENARIOS``, else the registry)."""
     try:
@@ -115,6 +127,8 @@ def cmd_train(args, parser) -> int:
         parser.error(f"--steps must be >= 1, got {args.steps}")
     if args.eval_freq is not None and args.eval_freq < 1:
         parser.error(f"--eval-freq must be >= 1, got {args.eval_freq}")
+    if args.log_every < 1:
+        parser.error(f"--log-every must be >= 1, got {args.log_every}")
     try:
         from agents.train import train
     except ImportError as exc:
@@ -128,9 +142,12 @@ def cmd_train(args, parser) -> int:
     try:
         path = train(args.env_id, algo=args.algo, base=base, steps=args.steps, seed=args.seed,
                      out_dir=args.out, env_kwargs=kwargs, progress=True, command=args.command_line,
-                     **extra)
+                     log_every=args.log_every, **extra)
     except ValueError as exc:
         parser.error(str(exc))
+    except KeyboardInterrupt:  # train() has removed what the run wrote
+        print(f"{PROG} train: interrupted; {args.out} is as it was before the run", file=sys.stderr)
+        return 130
     print(f"saved {path}")
     return 0
 
@@ -161,6 +178,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=PROG, description="Gymnasium robot-control envs from published papers.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}",
+                        help="print the installed fo-envs version and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     p = sub.add_parser("list", help="env ids, their classical controllers and papers")
@@ -170,8 +189,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("env_id", metavar="ENV_ID", help=f"one of: {ids}")
     p.add_argument("--policy", required=True, metavar="NAME_OR_PATH",
                    help="a classical controller (see `list`), zero, random, or an SB3 model .zip")
-    p.add_argument("--episodes", type=int, default=5)
-    p.add_argument("--seed", type=int, default=0, help="episodes use seeds SEED .. SEED+N-1")
+    p.add_argument("--episodes", type=int, default=5, metavar="N",
+                   help="number of episodes (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="episodes use seeds SEED .. SEED+N-1 (default: %(default)s)")
     p.add_argument("--out", default="runs", metavar="DIR",
                    help="results directory (default: runs); a row replaces the row there with the "
                         "same env, policy, env kwargs and seed")
@@ -187,14 +208,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("train", help="train a residual agent (Stable-Baselines3)")
     p.add_argument("env_id", metavar="ENV_ID", help=f"one of: {ids}")
-    p.add_argument("--algo", choices=ALGOS, default="sac")
+    p.add_argument("--algo", choices=ALGOS, default="sac", help="default: %(default)s")
     p.add_argument("--base", default=None, metavar="NAME",
-                   help="classical controller under the residual (default: the env's default)")
-    p.add_argument("--steps", type=int, default=200_000)
-    p.add_argument("--seed", type=int, default=0)
+                   help="classical controller under the residual (default: the env's default, see `list`)")
+    p.add_argument("--steps", type=int, default=200_000,
+                   help="environment steps to train for (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the model, env and actions (default: %(default)s)")
     p.add_argument("--out", default="runs/agents", metavar="DIR", help="default: runs/agents")
     p.add_argument("--eval-freq", type=int, default=None, metavar="STEPS",
-                   help="evaluate every STEPS steps and keep best_model.zip")
+                   help="evaluate every STEPS steps and keep best_model.zip (default: no evaluation)")
+    p.add_argument("--log-every", type=int, default=1000, metavar="STEPS",
+                   help="log the mean reward per step, the mean episode return and the ETA every STEPS "
+                        "steps (default: %(default)s)")
     p.add_argument("--env-kwarg", action="append", metavar="KEY=VALUE",
                    help="env keyword argument for training (recorded in the model's sidecar), repeatable")
     p.add_argument("--reward-scale", type=float, default=None, metavar="X",
@@ -203,7 +229,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("reproduce", help="run a paper's case; its numbers beside ours")
     p.add_argument("scenario", metavar="SCENARIO", help=f"one of: {', '.join(_scenarios())}")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true",
+                   help="print the result (the paper's numbers and ours) as one JSON object, not tables")
     p.add_argument("--out", default="runs/reproduce", metavar="DIR", help="default: runs/reproduce")
     p.add_argument("--quick", action="store_true", help="a shorter run (for smoke tests)")
     p.set_defaults(func=cmd_reproduce, subparser=p)
@@ -211,9 +238,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="env steps/s against bare MuJoCo physics")
     p.add_argument("env_id", metavar="ENV_ID", nargs="?", default="fo_envs/ScaraTracking-v0",
                    help=f"one of: {ids} (default: fo_envs/ScaraTracking-v0)")
-    p.add_argument("--steps", type=int, default=3000)
+    p.add_argument("--steps", type=int, default=3000, help="steps to time (default: %(default)s)")
     p.add_argument("--json", action="store_true",
-                   help='print {"env_steps_per_s", "physics_only_steps_per_s", "ratio"}')
+                   help='print one JSON object {"env_steps_per_s", "physics_only_steps_per_s", "ratio"} '
+                        "instead of the text report")
     p.set_defaults(func=cmd_bench, subparser=p)
     return parser
 

@@ -12,7 +12,7 @@ from fo_envs.controllers.cable_pid import PAPER_GAINS, AdmittanceReference, Cabl
 from fo_envs.core.controlled_env import ControlledEnv
 from fo_envs.core.metrics import EpisodeMetrics
 from fo_envs.core.trajectories import trapezoidal_velocity_profile
-from fo_envs.core.validation import check_choice
+from fo_envs.core.validation import check_choice, check_positive, check_time_steps
 from fo_envs.envs.ankle.model import (
     GEOMETRIES,
     ROM_DEG,
@@ -42,6 +42,14 @@ class FlexionExercise:
     t_move: float = 8.0
     t_hold: float = 2.0
     alpha: float = 0.25
+
+    def __post_init__(self):
+        if not np.isfinite(self.amplitude_deg):
+            raise ValueError(f"amplitude_deg must be finite (deg), got {self.amplitude_deg!r}")
+        check_positive("t_move", self.t_move, "s")
+        check_positive("t_hold", self.t_hold, "s")
+        if not 0.0 <= self.alpha <= 0.5:
+            raise ValueError(f"alpha must be in [0, 0.5] (share of t_move accelerating), got {self.alpha!r}")
 
     @property
     def duration(self) -> float:
@@ -184,6 +192,8 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
             limit_penalty=limit_penalty, rom_penalty=rom_penalty, sensor_noise_std=sensor_noise_std,
             render_mode=render_mode,
         )
+        # first: the model and the controller divide by the time steps
+        check_time_steps(control_dt, physics_dt)
         check_choice("controller", controller, CONTROLLERS)
         check_choice("mode", mode, MODES)
         check_choice("geometry", geometry, GEOMETRIES)
@@ -206,7 +216,7 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
         self.mode = mode
         self.geometry_name = geometry
         self.exercise = exercise if exercise is not None else FlexionExercise()
-        self.duration = float(getattr(self.exercise, "duration", 10.0))
+        self.duration = check_positive("exercise duration", getattr(self.exercise, "duration", 10.0), "s")
         self.patient = patient if patient is not None else default_patient(mode)
         self.rom = np.radians([rom["phi"], rom["theta"], rom["alpha"]])  # (3, 2): rows phi, theta, alpha
         self.device = DeviceParams(ankle_stiffness=ankle_stiffness, ankle_damping=ankle_damping,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 
+import mujoco
 import numpy as np
 from gymnasium.utils import EzPickle
 from scipy.optimize import fsolve
@@ -12,7 +13,7 @@ from fo_envs.controllers.cdpr import GRAVITY, ApdGains, AugmentedPD, statically_
 from fo_envs.controllers.nmpc import EmergencyNmpc, NmpcSettings
 from fo_envs.core.controlled_env import ControlledEnv
 from fo_envs.core.metrics import EpisodeMetrics, settling_time
-from fo_envs.core.validation import check_choice
+from fo_envs.core.validation import check_choice, check_time_steps
 from fo_envs.envs.cdpr.model import CableRobot, CdprParams, SimParams
 from fo_envs.envs.cdpr.workspace import static_workspace
 
@@ -148,6 +149,8 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
             residual_scale, command_scale, effort_weight, outside_penalty, slack_penalty,
             force_penalty, crash_penalty, render_mode,
         )
+        # first: the model and the controller divide by the time steps
+        check_time_steps(control_dt, physics_dt)
         check_choice("controller", controller, CONTROLLERS)
         for name, v in (("start_range", start_range), ("effort_weight", effort_weight),
                         ("outside_penalty", outside_penalty), ("slack_penalty", slack_penalty),
@@ -368,3 +371,20 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
 
     def _render_camera(self):
         return "front"
+
+    def _render_scene_extras(self, scene) -> None:
+        """The cables (their forces are computed in Python, so the model has no geoms for them):
+        a straight line from each anchor to the platform, grey while slack, then from orange to
+        dark red as the force rises to f_max; a broken cable is a short red stub at its anchor."""
+        rob = self.robot
+        platform = self.mj_data.xpos[self.mj_model.body("platform").id]
+        for i in range(rob.m):
+            anchor = np.array([rob.anchors[0, i], rob.anchors[1, i], 0.0])
+            if rob.broken[i]:
+                end = anchor + 0.1 * (platform - anchor) / np.linalg.norm(platform - anchor)
+                rgba = (0.9, 0.1, 0.1, 1)
+            else:
+                load = min(float(rob.forces[i]) / self.params.f_max, 1.0)
+                end = platform
+                rgba = (0.55, 0.55, 0.55, 1) if load <= 0 else (0.95 - 0.4 * load, 0.55 * (1 - load), 0.1, 1)
+            self._scene_add(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, rgba, start=anchor, end=end, width=0.004)

@@ -12,7 +12,7 @@ from fo_envs.controllers.hybrid import (
 )
 from fo_envs.core.controlled_env import ControlledEnv
 from fo_envs.core.metrics import EpisodeMetrics, settling_time
-from fo_envs.core.validation import check_choice
+from fo_envs.core.validation import check_choice, check_time_steps
 from fo_envs.envs.hybrid_2r.model import (
     JOINT_MODELS,
     Hybrid2RArm,
@@ -148,6 +148,8 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
             effort_weight, contact_penalty, force_limit, force_penalty, sensor_noise_std,
             render_mode,
         )
+        # first: the model and the controller divide by the time steps
+        check_time_steps(control_dt, physics_dt)
         check_choice("controller", controller, HYBRID_CONTROLLERS)
         check_choice("joint_model", joint_model, JOINT_MODELS)
         check_choice("pulse", pulse, PULSES)

@@ -15,7 +15,7 @@ from fo_envs.controllers.pdd import (
 )
 from fo_envs.core.controlled_env import ControlledEnv
 from fo_envs.core.metrics import EpisodeMetrics
-from fo_envs.core.validation import check_choice
+from fo_envs.core.validation import check_choice, check_time_steps
 from fo_envs.envs.inertial_axis.model import InertialAxis
 
 #: default gain set per controller (Table I): the PD is set 0, the PDD^1/2 the strongest set
@@ -98,6 +98,8 @@ class InertialAxisEnv(ControlledEnv, EzPickle):
             step_range, duration, control_dt, physics_dt, residual_scale, command_scale,
             effort_weight, max_tracking_error, sensor_noise_std, metrics_every_substep, render_mode,
         )
+        # first: the model and the controller divide by the time steps
+        check_time_steps(control_dt, physics_dt)
         check_choice("controller", controller, PDD_CONTROLLERS)
         if gain_set is None:
             gain_set = DEFAULT_GAIN_SET[controller]

@@ -16,7 +16,7 @@ from fo_envs.controllers.cartesian import (
 from fo_envs.core.controlled_env import ControlledEnv
 from fo_envs.core.metrics import EpisodeMetrics
 from fo_envs.core.trajectories import GoReturnSetpoint
-from fo_envs.core.validation import check_choice
+from fo_envs.core.validation import check_choice, check_time_steps
 from fo_envs.envs.puu.model import TOOL_OFFSET, TOOL_RADIUS, ContactSurface, PuuParams, PuuRobot
 
 CASES = ("A", "B", "C", "contact")
@@ -127,6 +127,8 @@ class PuuContactEnv(ControlledEnv, EzPickle):
             force_limit, surface_stiffness, surface_damping, surface_point, surface_normal,
             metrics_every_substep, render_mode,
         )
+        # first: the model and the controller divide by the time steps
+        check_time_steps(control_dt, physics_dt)
         check_choice("controller", controller, PUU_CONTROLLERS)
         check_choice("case", case, CASES)
         check_choice("comparison", comparison, tuple(PUU_COMPARISONS))

@@ -61,6 +61,27 @@ class PuuParams:
     cross_mass: float = 0.05  # kg of the platform's mass put in each welded cross (legs 2, 3)
     cross_inertia: float = 0.01  # kg m^2 (welded to the non-rotating platform: no dynamic effect)
 
+    def __post_init__(self):
+        angles = np.asarray(self.b_angles_deg, dtype=float)
+        if angles.shape != (3,) or not np.all(np.isfinite(angles)):
+            raise ValueError(f"base angles must be 3 finite angles (deg), got {self.b_angles_deg!r}")
+        for name in ("r", "R", "l", "m_mp", "z_home"):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {getattr(self, name)!r}")
+        if not self.l > abs(self.rho):  # the leg must span the offset rho: s = sqrt(l^2 - rho^2)
+            raise ValueError(f"leg length l = {self.l} m cannot close the chain at the home pose: it must "
+                             f"exceed |R - d - r| = {abs(self.rho):.4g} m")
+        # Row i of J_p at home is [-rho u_i / s, 1]: det J_p = (rho/s)^2 det[cos phi_i, sin phi_i, 1],
+        # twice the area of the triangle B_1 B_2 B_3 on the unit circle. It vanishes when two B_i
+        # coincide: the robot is singular (NaN from reset on). Equilateral: 3 sqrt(3) / 2.
+        a = np.deg2rad(angles)
+        area2 = abs(np.linalg.det(np.column_stack([np.cos(a), np.sin(a), np.ones(3)])))
+        if area2 < 1e-6 * 1.5 * np.sqrt(3.0):
+            raise ValueError(
+                f"base angles {tuple(angles.tolist())} deg put two of B_1, B_2, B_3 at the same place on the "
+                "base circle: the Jacobian is singular at the home pose. Valid: three distinct directions, "
+                "e.g. the paper's (240, 120, 0)")
+
     @property
     def rho(self) -> float:
         """R - d - r: horizontal offset of a leg's two joint centres at p_xy = 0 (m)."""
@@ -172,7 +193,8 @@ def build_xml(params: PuuParams | None = None, physics_dt: float = 0.0005,
         "  <worldbody>",
         '    <light pos="0.5 -1 2" dir="-0.3 0.6 -1"/>',
         '    <geom name="floor" type="plane" pos="0 0 -0.05" size="1 1 0.05" rgba="0.85 0.85 0.85 1"/>',
-        '    <camera name="overview" pos="1.5 -1.5 1.2" xyaxes="0.707 0.707 0 -0.3 0.3 0.905"/>',
+        # the whole robot in view, sliders included (visual only)
+        '    <camera name="overview" pos="2.0 -2.0 1.45" xyaxes="0.721 0.693 0 -0.22 0.229 0.948"/>',
     ]
     cross_bodies = []
     for i in range(3):

@@ -19,7 +19,7 @@ from fo_envs.controllers.rrpr import (
 )
 from fo_envs.core.controlled_env import ControlledEnv
 from fo_envs.core.metrics import EpisodeMetrics
-from fo_envs.core.validation import check_choice
+from fo_envs.core.validation import check_choice, check_positive, check_time_steps
 from fo_envs.envs.rrpr.model import RrprScara
 from fo_envs.envs.rrpr.path import PATH_ORDERS, IsoPath
 
@@ -113,6 +113,9 @@ class ScaraIsoPathEnv(ControlledEnv, EzPickle):
             residual_scale, command_scale, effort_weight, saturation_weight, max_tracking_error,
             sensor_noise_std, metrics_every_substep, render_mode,
         )
+        # first: the model and the controller divide by the time steps
+        check_time_steps(control_dt, physics_dt)
+        check_positive("t_rest", t_rest, "s")
         check_choice("scheme", scheme, SCHEMES)
         check_choice("controller", controller, PDD_CONTROLLERS)
         check_choice("path_order", path_order, tuple(PATH_ORDERS))

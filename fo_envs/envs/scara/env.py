@@ -17,7 +17,7 @@ from fo_envs.controllers.cartesian import (
 from fo_envs.core.controlled_env import ControlledEnv
 from fo_envs.core.metrics import EpisodeMetrics
 from fo_envs.core.trajectories import GoReturnSetpoint
-from fo_envs.core.validation import check_choice
+from fo_envs.core.validation import check_choice, check_positive, check_time_steps
 from fo_envs.envs.scara.model import THETA_REF, ScaraArm
 
 # Observation scales: each entry is divided by its scale so that it is of order one.
@@ -123,6 +123,10 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
             torque_limit, max_tracking_error, payload_mass, payload_mass_range,
             sensor_noise_std, metrics_every_substep, render_mode,
         )
+        # first: the model and the controller divide by the time steps
+        check_time_steps(control_dt, physics_dt)
+        check_positive("t_mov", t_mov, "s")
+        check_positive("t_stop", t_stop, "s")
         check_choice("controller", controller, SCARA_CONTROLLERS)
         check_choice("error_derivative", error_derivative, ERROR_DERIVATIVES)
         for name, v in (("effort_weight", effort_weight), ("payload_mass", payload_mass),

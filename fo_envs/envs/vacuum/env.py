@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 from gymnasium.utils import EzPickle
 
 from fo_envs.controllers.vacuum import VACUUM_CONTROLLERS, MVFShortestTimeController, shortest_duration
 from fo_envs.core.controlled_env import ControlledEnv
 from fo_envs.core.metrics import settling_time
-from fo_envs.core.validation import check_choice
+from fo_envs.core.validation import check_choice, check_time_steps
 from fo_envs.envs.vacuum.cases import (
     BOX_MASS,
     PRISM_MASS,
@@ -23,7 +24,7 @@ from fo_envs.envs.vacuum.cases import (
     warehouse_profile,
 )
 from fo_envs.envs.vacuum.geometry import CUP_CAPACITY, PHALANX_LENGTH
-from fo_envs.envs.vacuum.model import SimParams, VacuumGripperSim
+from fo_envs.envs.vacuum.model import PAD_RADIUS, SimParams, VacuumGripperSim
 from fo_envs.envs.vacuum.mvf import Grasp, MVFProblem
 from fo_envs.envs.vacuum.trajectory import PiecewiseAccelerationLaw, planar_state_loads
 
@@ -126,6 +127,8 @@ class VacuumGripperGraspEnv(ControlledEnv, EzPickle):
             effort_weight=effort_weight, loss_penalty=loss_penalty, randomize_mass=randomize_mass,
             randomize_mu=randomize_mu, render_mode=render_mode,
         )
+        # first: the model and the controller divide by the time steps
+        check_time_steps(control_dt, physics_dt)
         check_choice("controller", controller, VACUUM_CONTROLLERS)
         check_choice("case", case, ENV_CASES)
         check_choice("cup", cup, tuple(CUP_CAPACITY))
@@ -339,3 +342,20 @@ class VacuumGripperGraspEnv(ControlledEnv, EzPickle):
 
     def _render_camera(self):
         return "side"
+
+    def _render_scene_extras(self, scene) -> None:
+        """The cups and fingers (the model has only the 5 mm contact pads): each cup a disc of
+        its diameter on its pad, green while sealed, red once its seal is lost; each finger a
+        phalanx (PHALANX_LENGTH) behind its cup, along the cup's normal."""
+        sim, d = self.sim, self.mj_data
+        rot = d.xmat[sim._grip].reshape(3, 3)
+        cup_radius = 0.0005 * float(self.cup.removesuffix("mm"))  # "30mm": 30 mm across
+        for k, n in enumerate(sim.grasp.normals):
+            pad = d.geom_xpos[self.mj_model.geom(f"pad{k}").id]
+            n_w = rot @ n  # from the object towards the gripper
+            seat = pad + PAD_RADIUS * n_w
+            rgba = (0.15, 0.75, 0.3, 1.0) if sim.sealed[k] else (0.9, 0.15, 0.1, 1.0)
+            self._scene_add(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, rgba, start=pad, end=seat + 0.008 * n_w,
+                            width=cup_radius)
+            self._scene_add(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, (0.45, 0.45, 0.55, 1.0),
+                            start=seat + 0.008 * n_w, end=seat + (0.008 + PHALANX_LENGTH) * n_w, width=0.008)

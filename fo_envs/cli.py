@@ -91,9 +91,19 @@ def cmd_eval(args, parser) -> int:
     _check_env_id(parser, args.env_id)
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    if args.video_episodes < 1:
+        parser.error(f"--video-episodes must be >= 1, got {args.video_episodes}")
     kwargs = _env_kwargs(parser, args.env_kwarg)
     from baselines.leaderboard import aggregate, format_table
     from baselines.runner import RESULTS_FILE, evaluate
+
+    if args.video is not None:
+        from baselines.video import require_moviepy
+
+        try:
+            require_moviepy()  # before the evaluation, not after it
+        except ImportError as exc:
+            parser.error(str(exc))
 
     try:
         rows = evaluate(args.env_id, args.policy, episodes=args.episodes, seed=args.seed,
@@ -104,6 +114,12 @@ def cmd_eval(args, parser) -> int:
         print(format_table(env_id, entries))
     print(f"wrote {len(rows)} rows to {args.out}/{RESULTS_FILE} (replacing earlier rows of the same "
           f"policy, env kwargs and seeds)")
+    if args.video is not None:
+        from baselines.video import record_episodes
+
+        for path in record_episodes(args.env_id, args.policy, args.video, episodes=args.video_episodes,
+                                    seed=args.seed, env_kwargs=kwargs):
+            print(f"wrote {path}")
     return 0
 
 
@@ -199,6 +215,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--env-kwarg", action="append", metavar="KEY=VALUE",
                    help="env keyword argument (JSON or Python literal values), repeatable")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--video", default=None, metavar="DIR",
+                   help="also write MP4 videos of the first episodes (same seeds) to DIR "
+                        "(needs the video extra: pip install -e '.[video]')")
+    p.add_argument("--video-episodes", type=int, default=1, metavar="N",
+                   help="how many episodes --video records (default: 1)")
     p.set_defaults(func=cmd_eval, subparser=p)
 
     p = sub.add_parser("leaderboard", help="tables (and plots) of the results under DIR")

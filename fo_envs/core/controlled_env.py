@@ -326,22 +326,28 @@ class ControlledEnv(gym.Env):
         scene.ngeom += 1
 
     def _add_backdrop(self, scene: mujoco.MjvScene) -> None:
-        """A plane facing the camera, just beyond the model's bounding sphere (``stat.center``,
-        ``stat.extent``) and wider than the view: the floor of a top-down view, the wall behind
-        an oblique one. In the scene only, so every model keeps its own physics untouched."""
+        """A plane facing the camera just behind the farthest thing in the scene, wider than the
+        view: the table under a top-down view (shadows fall close to what casts them), the wall
+        behind an oblique one (beyond its floor). In the scene only, not in the MuJoCo model."""
         cams = scene.camera
         eye = 0.5 * (np.asarray(cams[0].pos, dtype=float) + np.asarray(cams[1].pos, dtype=float))
         fwd = np.asarray(cams[0].forward, dtype=float)
         up = np.asarray(cams[0].up, dtype=float)
         right = np.cross(fwd, up)
-        stat = self.mj_model.stat
-        depth = float(np.dot(np.asarray(stat.center) - eye, fwd)) + float(stat.extent)
+        depth = 0.0
+        for i in range(scene.ngeom):  # far side of each geom's bounding sphere (a plane: its extent)
+            g = scene.geoms[i]
+            size = g.size[:2] if g.type == mujoco.mjtGeom.mjGEOM_PLANE else g.size
+            depth = max(depth, float(np.dot(g.pos - eye, fwd) + np.linalg.norm(size)))
+        depth += 0.02 * float(self.mj_model.stat.extent)
         near = float(cams[0].frustum_near)
         half_h = max(abs(cams[0].frustum_top), abs(cams[0].frustum_bottom)) * depth / near
         half_w = max(half_h * self.render_width / self.render_height, cams[0].frustum_width * depth / near)
         self._scene_add(scene, mujoco.mjtGeom.mjGEOM_PLANE, self.render_backdrop_rgba,
                         size=(2.0 * half_w, 2.0 * half_h, 1.0), pos=eye + depth * fwd,
                         mat=np.column_stack([right, up, -fwd]))  # its normal faces the camera
+        backdrop = scene.geoms[scene.ngeom - 1]
+        backdrop.specular, backdrop.shininess = 0.0, 0.0  # matte: no glare from the model's lights
 
     def close(self):
         if self._renderer is not None:

@@ -269,7 +269,7 @@ def build_xml(geom: AnkleGeometry, dev: DeviceParams) -> str:
         f'      <site name="b{i + 1}" pos="{_fmt(p)}" size="0.004" rgba="0.9 0.2 0.2 1"/>'
         for i, p in enumerate(b))
     tendons = "\n".join(
-        f'    <spatial name="cable{i + 1}" width="0.0015" rgba="0.1 0.1 0.1 1">'
+        f'    <spatial name="cable{i + 1}" width="0.0025" rgba="0.85 0.35 0.1 1">'
         f'<site site="a{i + 1}"/><site site="b{i + 1}"/></spatial>' for i in range(4))
     lmin, lmax = CABLE_LENGTH_RANGE
     motors = "\n".join(

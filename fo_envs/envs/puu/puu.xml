@@ -12,7 +12,7 @@
   <worldbody>
     <light pos="0.5 -1 2" dir="-0.3 0.6 -1"/>
     <geom name="floor" type="plane" pos="0 0 -0.05" size="1 1 0.05" rgba="0.85 0.85 0.85 1"/>
-    <camera name="overview" pos="1.5 -1.5 1.2" xyaxes="0.707 0.707 0 -0.3 0.3 0.905"/>
+    <camera name="overview" pos="2.0 -2.0 1.45" xyaxes="0.721 0.693 0 -0.22 0.229 0.948"/>
     <geom name="column_1" type="cylinder" fromto="-0.1932 -0.334632216022 -0.05 -0.1932 -0.334632216022 0.9" size="0.012" rgba="0.3 0.3 0.35 1"/>
     <body name="slider_1" pos="-0.1932 -0.334632216022 1.0161917707">
       <joint name="q_1" type="slide" axis="0 0 1"/>

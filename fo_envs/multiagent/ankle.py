@@ -28,6 +28,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from fo_envs.core.validation import check_agent_actions
 from fo_envs.envs.ankle.env import PAPER_RESISTIVE_MOMENT, CableAnkleRehabEnv, Patient
 
 _DEG = np.pi / 180.0
@@ -36,7 +37,7 @@ _DEG = np.pi / 180.0
 class CableAnkleDevicePatientEnv(ParallelEnv):
     """Two agents on CABLEankle: ``device`` (cable-velocity residual) and ``patient`` (muscle moment)."""
 
-    metadata = {"name": "cable_ankle_device_patient_v0", "render_modes": ["rgb_array"], "render_fps": 50}
+    metadata = {"name": "cable_ankle_device_patient_v0", "render_modes": ["rgb_array"]}
 
     def __init__(self, mode: str = "cooperative", patient_scale=(0.2, 0.5, 0.2),
                  patient_effort_weight: float = 0.1, render_mode: str | None = None, **env_kwargs):
@@ -47,6 +48,7 @@ class CableAnkleDevicePatientEnv(ParallelEnv):
             raise ValueError(f"patient_effort_weight must be finite and >= 0, got {patient_effort_weight!r}")
         env_kwargs.setdefault("patient", Patient())  # the patient agent is the muscles
         self.env = CableAnkleRehabEnv(mode=mode, render_mode=render_mode, **env_kwargs)
+        self.metadata = {**type(self).metadata, "render_fps": self.env.metadata["render_fps"]}  # 1/control_dt
         if mode == "resistive":  # the device plans its tensions for the prescribed resistance
             self.env.resistance_moment = np.array([0.0, PAPER_RESISTIVE_MOMENT, 0.0])
         self.mode = mode
@@ -87,10 +89,8 @@ class CableAnkleDevicePatientEnv(ParallelEnv):
 
     def step(self, actions):
         if not self.agents:
-            raise RuntimeError("step() called after the episode ended; call reset()")
-        missing = set(self.agents) - set(actions)
-        if missing:
-            raise ValueError(f"actions missing for {sorted(missing)}; agents: {self.agents}")
+            raise RuntimeError("step() with no live agents (before reset() or after the end): call reset()")
+        check_agent_actions(actions, self.agents)  # a missing and a misspelt agent alike
         a_dev = self._check("device", actions["device"])
         m = self.patient_scale * self._check("patient", actions["patient"])
         self.env.extra_patient_moment = m

@@ -7,7 +7,9 @@ reward (the single-agent env's, team reward) and the observation: the single-age
 observation (24 entries, ``obs_names``) followed by a one-hot of the agent's own cable (4).
 
 When a cable breaks its agent is terminated on that step and leaves ``agents``; the
-others go on. A crash terminates everyone; the time limit truncates everyone.
+others go on. A crash terminates everyone; the time limit truncates everyone. ``step`` takes
+an action for every live agent and no other: a missing or unknown (or departed) agent is a
+``ValueError`` naming both sets.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from fo_envs.core.validation import check_agent_actions
 from fo_envs.envs.cdpr.env import CableFailureRecoveryEnv
 
 AGENTS = ("winch_1", "winch_2", "winch_3", "winch_4")
@@ -28,6 +31,7 @@ class CableFailureParallelEnv(ParallelEnv):
 
     def __init__(self, render_mode: str | None = None, **env_kwargs):
         self.env = CableFailureRecoveryEnv(render_mode=render_mode, **env_kwargs)
+        self.metadata = {**type(self).metadata, "render_fps": self.env.metadata["render_fps"]}  # 1/control_dt
         self.render_mode = render_mode
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
@@ -53,11 +57,9 @@ class CableFailureParallelEnv(ParallelEnv):
 
     def step(self, actions: dict):
         if not self.agents:
-            raise RuntimeError("step() after the episode ended; call reset()")
-        unknown = set(actions) - set(self.agents)
-        if unknown:
-            raise ValueError(f"actions for agents not in the episode: {sorted(unknown)}; live: {self.agents}")
-        a = np.zeros(len(AGENTS))
+            raise RuntimeError("step() with no live agents (before reset() or after the end): call reset()")
+        check_agent_actions(actions, self.agents)  # every live winch acts: no silent zero residual
+        a = np.zeros(len(AGENTS))  # a broken cable's entry (its agent has left)
         for agent, act in actions.items():
             act = np.asarray(act, dtype=float).reshape(-1)
             if act.shape != (1,):

@@ -53,3 +53,19 @@ def test_bad_patient_action():
         ma.step({"device": np.zeros(4), "patient": np.full(3, np.nan)})
     with pytest.raises(ValueError, match="missing"):
         ma.step({"device": np.zeros(4)})
+
+
+def test_missing_and_unknown_agents_are_the_same_clear_error():
+    ma = CableAnkleDevicePatientEnv(exercise=SHORT)
+    with pytest.raises(RuntimeError, match=r"call reset\(\)"):
+        ma.step({"device": np.zeros(4), "patient": np.zeros(3)})
+    ma.reset(seed=0)
+    with pytest.raises(ValueError, match=r"live agents \['device', 'patient'\].*missing: \['patient'\]"):
+        ma.step({"device": np.zeros(4)})
+    # a misspelt agent was silently ignored
+    with pytest.raises(ValueError, match=r"not live \(unknown or departed\): \['patinet'\]"):
+        ma.step({"device": np.zeros(4), "patient": np.zeros(3), "patinet": np.ones(3)})
+    with pytest.raises(ValueError, match=r"missing: \['patient'\]; not live .*\['patinet'\]"):
+        ma.step({"device": np.zeros(4), "patinet": np.ones(3)})
+    with pytest.raises(ValueError, match="must be a dict"):
+        ma.step([np.zeros(4), np.zeros(3)])

@@ -1,6 +1,7 @@
 """PettingZoo version of the cable-failure scenario: API test, agents leave when their cable breaks."""
 
 import numpy as np
+import pytest
 from pettingzoo.test import parallel_api_test
 
 from fo_envs.envs.cdpr.env import CableFailureRecoveryEnv
@@ -32,3 +33,23 @@ def test_broken_cable_agent_leaves_and_zero_actions_match_single_agent():
             assert "winch_3" not in par.agents and len(par.agents) == 3
     assert left_at == 200  # the step that ends at t = 0.1 s = 200 dt, when the cable breaks
     assert all(trunc.values())
+
+
+def test_missing_and_unknown_agents_are_the_same_clear_error():
+    """A live winch without an action was silently given a zero residual; now, like a misspelt or
+    departed agent, it is a ValueError naming the agents given, the live ones and the difference."""
+    par = CableFailureParallelEnv(duration=0.05, break_time=0.002, broken_cable=2)
+    with pytest.raises(RuntimeError, match=r"call reset\(\)"):
+        par.step({a: np.zeros(1) for a in AGENTS})
+    par.reset(seed=0)
+    some = {a: np.zeros(1) for a in AGENTS[:3]}
+    with pytest.raises(ValueError, match=r"live agents \['winch_1', 'winch_2', 'winch_3', 'winch_4'\]"
+                                         r".*missing: \['winch_4'\]"):
+        par.step(some)
+    with pytest.raises(ValueError, match=r"not live \(unknown or departed\): \['winch_5'\]"):
+        par.step({**some, "winch_4": np.zeros(1), "winch_5": np.zeros(1)})
+    while "winch_2" in par.agents:  # cable 2 breaks at 2 ms: its agent leaves
+        par.step({a: np.zeros(1) for a in par.agents})
+    with pytest.raises(ValueError, match=r"departed\): \['winch_2'\]"):
+        par.step({a: np.zeros(1) for a in AGENTS})
+    par.step({a: np.zeros(1) for a in par.agents})  # the three live winches go on

@@ -210,7 +210,7 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
     pre, post = static_workspace(p), static_workspace(p, broken=(0,))
     cases = ("apd", "nmpc") if quick else tuple(CASES)
     res = {}
-    for case in tqdm(cases, desc="cdpr cases", disable=as_json):
+    for case in tqdm(cases, desc="cdpr cases"):  # on stderr: stdout holds the results
         res[case] = run_case(case)
     rows = [_row("workspace", "SEW after / before failure", "-", 0.5, post.area_fraction / pre.area_fraction,
                  "paper: 'approximately halved'; closed-form test on a 101 x 101 grid")]

@@ -187,7 +187,7 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
     if not quick:
         tol_study = tolerance_sensitivity(d["wn_t"], d["sigma"])
         result["tolerance_sensitivity"] = tol_study
-        mp = maps(progress=not as_json)
+        mp = maps()  # its bar is on stderr: stdout holds the results
         result["maps"] = mp
         _plot_maps(out / "inertial_axis_xi_settling_maps.png", mp, d)
         if not as_json:

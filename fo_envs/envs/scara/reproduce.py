@@ -7,6 +7,7 @@ controller) and metrics sampled at every physics step.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -101,6 +102,16 @@ def ice_ise_maps(d_values, hd_values, progress: bool = True, **env_kwargs):
         if not m["diverged"]:
             ice[i, j], ise[i, j] = m["ice"], m["ise"]
     return ice, ise
+
+
+def report_unstable(what: str, gains) -> None:
+    """Say in words, on stderr, which gains diverged (MuJoCo's own warning is caught and counted)."""
+    if gains:
+        pts = ", ".join(f"(d_xyz = {d:.0f}, hd_xyz = {hd:.0f})" for d, hd in gains)
+        print(f"{what}: the 5 ms loop is unstable at {pts}: the simulation diverged and the point is "
+              "left blank. This is the sampled loop's instability with the backward-difference "
+              "derivative (spectral radius > 1 at high damping), explained in docs/scara.md; "
+              "it is not a fault of the run.", file=sys.stderr, flush=True)
 
 
 def iso_ice_line(d_values, hd_values, ice, ice_target):
@@ -235,7 +246,9 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
         out.mkdir(parents=True, exist_ok=True)
         d_values = np.linspace(2000, 6000, 5)
         hd_values = np.linspace(0, 17000, 5)
-        ice, ise = ice_ise_maps(d_values, hd_values, progress=not as_json, **env_kwargs)
+        ice, ise = ice_ise_maps(d_values, hd_values, **env_kwargs)  # bar on stderr
+        unstable = [(float(d_values[i]), float(hd_values[j])) for i, j in np.argwhere(np.isnan(ice))]
+        report_unstable("Figure 6 grid", unstable)
         kd = run_case("kd", 5000.0, 0.0, **env_kwargs)
         pts, line = iso_ice_line(d_values, hd_values, ice, kd["ice"])
         _plot_maps(out / "scara_fig6_ice_ise_maps.png", d_values, hd_values, ice, ise, kd["ice"], line)
@@ -244,7 +257,9 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
         d_line = np.array([5000.0, 4000.0, 3000.0, 2500.0, 2000.0, 1000.0, 0.0])
         hd_line = np.maximum(a + b * d_line, 0.0)
         along = [run_case(_kd_map_controller(hd), d, hd, **env_kwargs) for d, hd in
-                 tqdm(list(zip(d_line, hd_line, strict=True)), desc="Figure 7 line", disable=as_json)]
+                 tqdm(list(zip(d_line, hd_line, strict=True)), desc="Figure 7 line")]
+        report_unstable("Figure 7 line", [(float(d), float(hd)) for d, hd, m in
+                                          zip(d_line, hd_line, along, strict=True) if m["diverged"]])
         ise_line = [np.nan if m["diverged"] else m["ise"] for m in along]
         ice_line = [np.nan if m["diverged"] else m["ice"] for m in along]
         tau_pct = np.array([[np.nan if m["diverged"] or kd[f"tau_{i}_max"] < 1e-9
@@ -252,7 +267,8 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
                             for m in along])
         _plot_line(out / "scara_fig7_iso_ice_line.png", d_line, hd_line, ise_line, tau_pct)
         result["maps"] = {"d_xyz": d_values.tolist(), "hd_xyz": hd_values.tolist(),
-                          "ice": ice.tolist(), "ise": ise.tolist(), "ice_kd": kd["ice"]}
+                          "ice": ice.tolist(), "ise": ise.tolist(), "ice_kd": kd["ice"],
+                          "unstable": [list(g) for g in unstable]}
         result["iso_ice"] = {"points": pts, "paper": {"a": 47200.0, "b": -9.44},
                              "ours": None if line is None else {"a": line[0], "b": line[1]}}
         result["line"] = {"d_xyz": d_line.tolist(), "hd_xyz": hd_line.tolist(), "ise": ise_line,

@@ -184,7 +184,7 @@ def _plots(out: Path, curves: dict, wh: dict, quick: bool) -> list[str]:
 
 
 def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bool = False) -> dict:
-    steps = tqdm(total=4, desc="reproduce vacuum", disable=as_json)
+    steps = tqdm(total=4, desc="reproduce vacuum")  # on stderr: stdout holds the results
     rows, curves = case_rows(quick)
     steps.update()
     wh = warehouse(quick)

@@ -123,3 +123,15 @@ def test_puu_distinct_base_angles_start_finite():
     env = gym.make("fo_envs/PuuContact-v0", base_angles_deg=(0.0, 120.0, 240.0))
     obs, _ = env.reset(seed=0)
     assert np.isfinite(obs).all()
+
+
+def test_deepcopy_does_not_share_the_renderer():
+    env = gym.make("fo_envs/InertialAxis-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    twin = copy.deepcopy(env)
+    assert twin.unwrapped._renderer is None  # the copy opens its own on its first render
+    assert twin.render().shape == frame.shape
+    assert env.unwrapped._renderer is not twin.unwrapped._renderer
+    twin.close()
+    assert env.render().shape == frame.shape  # closing the copy leaves the original's renderer

@@ -2,16 +2,19 @@
 
 An env renders one frame per env step, so ``metadata["render_fps"] = 1 / control_dt`` plays
 at real time; but the envs step at 100 Hz to 2 kHz (the cable robot: 8,000 steps in its 4 s
-episode). ``RecordVideo`` keeps every frame of an episode in memory (640 x 480 RGB: 0.9 MB
-each) until it writes the file, so one frame per step would be gigabytes. ``StridedRecordVideo``
-keeps one frame every ``stride`` steps, the smallest stride that brings the video down to
-``max_fps`` (50 by default), and writes the file at ``render_fps / stride``: still real time,
-at most ``max_fps * duration`` frames (SCARA's 15.6 s: 781 frames at 50 fps, 4 steps apart).
-Frames are those at the reset and at every ``stride``-th step after it.
+episode). ``RecordVideo`` keeps every frame of an episode in memory (640 x 480 RGB: 0.92 MB
+each) until it writes the file, so one frame per step would be 7 GB for the cable robot.
+``StridedRecordVideo`` keeps one frame every ``stride`` steps, the smallest stride that brings
+the video down to ``max_fps`` (25 by default, the PAL rate: every env's control rate, 100 Hz to
+2 kHz, is a multiple of it), and writes the file at ``render_fps / stride`` fps, so the video
+still plays at real time. Memory is then 25 frames (23 MB) per simulated second: the cable
+robot's 4 s, 101 frames; the longest default episode, the SCARA's 15.6 s, 391 frames (360 MB).
+The frames are those at the reset and at every ``stride``-th step after it. (moviepy counts
+the frames it writes as int(n / fps * fps), which can round one away: e.g. 11 at 50 fps.)
 
 ``record_episodes`` records episodes with the seeds the evaluation used (``seed, seed+1, ...``)
 through the same policy, so the videos show the evaluated episodes (the renderer only reads the
-simulation state: the episodes are the same with or without it).
+simulation state: an episode is the same with or without it; tests/envs/test_render.py).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from baselines.policies import make_policy
 from baselines.runner import resolve_env_kwargs, run_episode
 
 #: the highest frame rate a video is written at (frames are then skipped, not slowed down)
-MAX_FPS = 50.0
+MAX_FPS = 25.0
 
 
 def require_moviepy() -> None:

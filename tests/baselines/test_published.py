@@ -2,7 +2,8 @@
 the pinned stack of ``constraints.txt``, and every published row re-evaluates to its number.
 
 Tolerance of the re-evaluation: relative 1e-9 (absolute 1e-12 near zero) on the return and on
-every metric, lengths and divergence exact. With the versions of ``constraints.txt`` an episode is
+every metric (but wall-clock solve times), lengths and divergence exact. With the versions of
+``constraints.txt`` an episode is
 the same sequence of floating-point operations, so on the CPU the rows were made on it agrees to
 the last bit; 1e-9 leaves room only for the CPU itself: MuJoCo, numpy's BLAS and torch choose
 SIMD kernels at run time (AVX2, AVX-512, NEON) whose sums round differently, and contact or
@@ -115,7 +116,9 @@ def test_a_published_row_re_evaluates_to_its_number(row):
     (new,) = evaluate(row["env_id"], row["policy"], episodes=1, seed=row["seed"],
                       env_kwargs=row["env_kwargs"], progress=False)
     assert (new["length"], new["diverged"]) == (row["length"], row["diverged"])
-    numbers = [k for k, v in row.items() if k not in ROW_KEYS and isinstance(v, (int, float))]
+    # every metric but the solver's wall-clock times (``*_us``), which measure the machine, not the episode
+    numbers = [k for k, v in row.items()
+               if k not in ROW_KEYS and isinstance(v, (int, float)) and not k.endswith("_us")]
     assert "reward" not in numbers and len(numbers) >= 5
     bad = []
     for k in ["reward", *numbers]:

@@ -28,6 +28,23 @@ happens during it:
   is non-finite or beyond MuJoCo's 1e10 bound;
 - the new observation, reward or classical command is non-finite (e.g. a degenerate geometry).
 
+Tasks. ``task="paper"`` (the default) is the paper's case, exactly. ``task="benchmark"`` draws
+the episode's conditions (targets, payloads, surfaces, faults, the patient...) at ``reset(seed=...)``
+from the scenario's distribution (``_scenario_sample_task``, called first in ``reset`` so that the
+same seed gives the same conditions whatever other randomness is on); they are in
+``env.task_conditions`` and in the reset info's ``"conditions"``, never in the observation, which
+holds what a real controller would know (the reference, the measured state).
+
+Actuator delay. ``action_delay=d`` (control periods, default 0) applies at step k the command
+computed at step k - d; over the first d steps the actuators hold the first command (an actuator
+that starts from what it is first sent). Metrics and the effort term see the applied command.
+
+Cost. Each step's ``info["cost"]`` counts the constraints violated on that step
+(Safety-Gymnasium's convention; ``info["cost_terms"]`` names them, each 0 or 1, from
+``_scenario_cost_terms``): crash, cable slack, object dropped, a load or force over its limit...
+A diverged step costs 1 (``"diverged"``). The episode's metrics carry ``cost`` (the sum over the
+episode), ``violated`` (cost > 0) and ``cost_terms`` (the sum of each term).
+
 A command MuJoCo discarded is never taken as applied: the episode ends there. A state that is
 non-finite right after ``reset()`` raises ``RuntimeError`` (the env cannot start), and so does
 ``step()`` before the first ``reset()``.
@@ -41,6 +58,7 @@ same actions, give identical observations. The renderer is not copied (the copy 
 from __future__ import annotations
 
 import copy
+from collections import deque
 from typing import Any
 
 import gymnasium as gym
@@ -51,6 +69,8 @@ from gymnasium import spaces
 from fo_envs.core.validation import check_choice, check_time_steps
 
 ACTION_MODES = ("residual", "direct")
+#: ``task`` values: the paper's case, or conditions drawn per episode from the scenario's distribution
+TASKS = ("paper", "benchmark")
 
 #: MuJoCo's bound on a value it accepts (mjMAXVAL): a larger control is discarded (mjWARN_BADCTRL)
 MJ_MAXVAL = 1e10
@@ -95,8 +115,15 @@ class ControlledEnv(gym.Env):
         obs_names: tuple[str, ...],
         render_mode: str | None,
         metrics_every_substep: bool = False,
+        task: str = "paper",
+        action_delay: int = 0,
     ) -> None:
         check_choice("action_mode", action_mode, ACTION_MODES)
+        check_choice("task", task, TASKS)
+        if (isinstance(action_delay, bool) or not isinstance(action_delay, (int, np.integer))
+                or action_delay < 0):
+            raise ValueError(
+                f"action_delay must be a whole number of control periods >= 0, got {action_delay!r}")
         if render_mode is not None:
             check_choice("render_mode", render_mode, self.metadata["render_modes"])
         # the envs call check_time_steps themselves first, before their model uses the steps
@@ -110,6 +137,12 @@ class ControlledEnv(gym.Env):
         self.n_substeps = substeps
         self.n_steps = int(n_steps)
         self.action_mode = action_mode
+        self.task = task
+        self.task_conditions: dict[str, Any] = {}
+        self.action_delay = int(action_delay)
+        self._pending_commands: deque | None = None
+        self._cost_total = 0.0
+        self._cost_sums: dict[str, float] = {}
         self.command_names = tuple(command_names)
         self.residual_scale = self._per_actuator("residual_scale", residual_scale, m)
         self.command_scale = self._per_actuator("command_scale", command_scale, m)
@@ -156,6 +189,11 @@ class ControlledEnv(gym.Env):
         super().reset(seed=seed)
         self._needs_reset = True  # until this reset has succeeded
         self._step_count = 0
+        self._pending_commands = None
+        self._cost_total, self._cost_sums = 0.0, {}
+        # drawn first, so that the same seed gives the same conditions whatever else draws later
+        self.task_conditions = (dict(self._scenario_sample_task(self.np_random))
+                                if self.task == "benchmark" else {})
         mujoco.mj_resetData(self.mj_model, self.mj_data)
         self._scenario_reset(options or {})
         mujoco.mj_forward(self.mj_model, self.mj_data)
@@ -167,7 +205,7 @@ class ControlledEnv(gym.Env):
             raise RuntimeError(f"{type(self).__name__} cannot start: {bad} right after reset(); "
                                "check the keyword arguments (a degenerate geometry or parameter)")
         self._needs_reset = False
-        return obs, {"time": 0.0}
+        return obs, {"time": 0.0, "conditions": dict(self.task_conditions)}
 
     def command_from_action(self, action) -> np.ndarray:
         """The actuator command the env applies for ``action`` (validates and clips)."""
@@ -190,7 +228,7 @@ class ControlledEnv(gym.Env):
 
     def step(self, action):
         self._require_reset()
-        self.applied_command = self.command_from_action(action)
+        self.applied_command = self._delayed(self.command_from_action(action))
         u = self._actuator_command(self.applied_command)  # what the actuators receive (and metrics see)
         warnings_before = self._warning_counts()
         self._advance_physics(u, self.time)
@@ -208,12 +246,31 @@ class ControlledEnv(gym.Env):
             terminated = True
             obs = np.zeros(self.observation_space.shape, dtype=np.float32)
             info["divergence"] = cause
+            cost_terms = {"diverged": 1.0}
+        else:
+            cost_terms = {k: float(v) for k, v in self._scenario_cost_terms(u).items()}
         truncated = (not terminated) and self._step_count >= self.n_steps
         info["reward_terms"] = terms
+        info["cost"] = float(sum(cost_terms.values()))
+        info["cost_terms"] = cost_terms
+        self._cost_total += info["cost"]
+        for k, v in cost_terms.items():
+            self._cost_sums[k] = self._cost_sums.get(k, 0.0) + v
         info.update(self._scenario_info())
         if terminated or truncated:
-            info["metrics"] = self._scenario_metrics()
+            info["metrics"] = {**self._scenario_metrics(), "cost": self._cost_total,
+                               "violated": self._cost_total > 0, "cost_terms": dict(self._cost_sums)}
         return obs, float(sum(terms.values())), bool(terminated), bool(truncated), info
+
+    def _delayed(self, command: np.ndarray) -> np.ndarray:
+        """The command the actuators get this step: ``command`` itself, or with ``action_delay=d``
+        the one computed d steps ago (the first command over the first d steps)."""
+        if self.action_delay == 0:
+            return command
+        if self._pending_commands is None:
+            self._pending_commands = deque([command] * self.action_delay)
+        self._pending_commands.append(command)
+        return self._pending_commands.popleft()
 
     def _require_reset(self) -> None:
         """Raise if the env has not been reset (fresh, unpickled, or its last reset failed)."""
@@ -395,6 +452,18 @@ class ControlledEnv(gym.Env):
 
     def _scenario_terminated(self) -> bool:
         return False
+
+    def _scenario_sample_task(self, rng: np.random.Generator) -> dict[str, Any]:
+        """``task="benchmark"``: draw this episode's conditions from ``rng`` (called first in
+        ``reset``, before ``_scenario_reset``, which applies ``self.task_conditions``). Return
+        plain floats/ints/strings (they go into the reset info and the results rows)."""
+        raise NotImplementedError(f"{type(self).__name__} has no benchmark task distribution")
+
+    def _scenario_cost_terms(self, command: np.ndarray) -> dict[str, float]:
+        """The constraints violated on this step, each 0.0 or 1.0 by name (``info["cost_terms"]``),
+        from the state after the step. Every registered scenario declares its own (a registry test
+        holds that); the base has none, so a scenario without constraints costs 0."""
+        return {}
 
     def _scenario_info(self) -> dict:
         return {}

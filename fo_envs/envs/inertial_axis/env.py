@@ -20,6 +20,16 @@ from fo_envs.envs.inertial_axis.model import InertialAxis
 
 #: default gain set per controller (Table I): the PD is set 0, the PDD^1/2 the strongest set
 DEFAULT_GAIN_SET = {"pd": 0, "pdd": 4}
+#: task="benchmark": |step| (rad), uniform, either sign with probability 1/2. sigma = alpha_max /
+#: (wn^2 |step|) then spans 0.21-1.26 at the defaults, where Table I's gains meet the paper's
+#: no-overshoot criterion (docs/inertial_axis.md, "Benchmark task")
+BENCHMARK_STEP = (0.25, 1.5)
+#: task="benchmark": the plant's inertia over the controller's J (a load the tuning does not know),
+#: log-uniform
+BENCHMARK_INERTIA_RATIO = (0.8, 1.25)
+#: cost "overshoot": the axis past the target by more than this fraction of the step (the paper's
+#: 2 % settling band; its tuning criterion is no overshoot at all)
+OVERSHOOT_LIMIT = SETTLING_BAND
 
 
 class InertialAxisEnv(ControlledEnv, EzPickle):
@@ -92,11 +102,14 @@ class InertialAxisEnv(ControlledEnv, EzPickle):
         sensor_noise_std: float = 0.0,
         metrics_every_substep: bool = False,
         render_mode: str | None = None,
+        task: str = "paper",
+        action_delay: int = 0,
     ):
         EzPickle.__init__(
             self, controller, gain_set, xi, gamma, action_mode, inertia, wn, alpha_max, step,
             step_range, duration, control_dt, physics_dt, residual_scale, command_scale,
             effort_weight, max_tracking_error, sensor_noise_std, metrics_every_substep, render_mode,
+            task, action_delay,
         )
         # first: the model and the controller divide by the time steps
         check_time_steps(control_dt, physics_dt)
@@ -122,6 +135,9 @@ class InertialAxisEnv(ControlledEnv, EzPickle):
             if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi and not (lo <= 0 <= hi)):
                 raise ValueError(f"step_range must be (lo, hi), lo <= hi, not containing 0 (rad), "
                                  f"got {step_range!r}")
+            if task == "benchmark":
+                raise ValueError("step_range draws the step of the paper task; task='benchmark' draws its "
+                                 f"own step (|step| in {BENCHMARK_STEP} rad, either sign): pass one of them")
         for name, v in (("effort_weight", effort_weight), ("sensor_noise_std", sensor_noise_std)):
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
@@ -154,7 +170,7 @@ class InertialAxisEnv(ControlledEnv, EzPickle):
             residual_scale=0.1 * self.tau_max if residual_scale is None else residual_scale,
             command_scale=self.tau_max if command_scale is None else command_scale,
             command_limit=self.tau_max, obs_names=obs_names, render_mode=render_mode,
-            metrics_every_substep=metrics_every_substep,
+            metrics_every_substep=metrics_every_substep, task=task, action_delay=action_delay,
         )
         s, w = self.theta_scale, self.wn
         self._obs_scale = np.array([s, w * s, np.sqrt(w) * s, s, w * s, s, self.tau_max, 1.0])
@@ -164,10 +180,21 @@ class InertialAxisEnv(ControlledEnv, EzPickle):
         self._e_true = 0.0
 
     # ---- scenario hooks -----------------------------------------------------------
+    def _scenario_sample_task(self, rng: np.random.Generator) -> dict:
+        sign = 1.0 if rng.random() < 0.5 else -1.0
+        step = sign * float(rng.uniform(*BENCHMARK_STEP))
+        lo, hi = np.log(BENCHMARK_INERTIA_RATIO)
+        return {"step": step, "inertia": self.inertia * float(np.exp(rng.uniform(lo, hi)))}
+
     def _scenario_reset(self, options: dict) -> None:
-        self.theta_r = self.step_amplitude
+        c = self.task_conditions
+        self.theta_r = c.get("step", self.step_amplitude)
         if self.step_range is not None:
             self.theta_r = float(self.np_random.uniform(*self.step_range))
+        # the plant's J; the controller keeps the nominal J's gains. Restored for the paper task.
+        plant_inertia = c.get("inertia", self.inertia)
+        if plant_inertia != self.axis.inertia:
+            self.axis.set_inertia(plant_inertia)
         self.axis.set_state(0.0, 0.0)
         self.controller.reset()  # at rest on theta_r = 0 before the step at t = 0
         self.metrics = EpisodeMetrics(self.metrics_dt, ("theta",), self.command_names)
@@ -203,6 +230,13 @@ class InertialAxisEnv(ControlledEnv, EzPickle):
 
     def _scenario_terminated(self) -> bool:
         return bool(abs(self._e_true) > self.max_tracking_error)
+
+    def _scenario_cost_terms(self, command: np.ndarray) -> dict[str, float]:
+        """``overshoot``: past the target by more than OVERSHOOT_LIMIT (2 %) of the step (the
+        paper tunes for none); ``tracking_limit``: |e| > max_tracking_error (the episode ends)."""
+        e = self.theta_r - self.axis.angle()
+        return {"overshoot": float(-e * np.sign(self.theta_r) > OVERSHOOT_LIMIT * abs(self.theta_r)),
+                "tracking_limit": float(abs(e) > self.max_tracking_error)}
 
     def _scenario_info(self) -> dict:
         return {"theta_r": self.theta_r, "xi": self.xi, "gamma": self.gamma, "gain_set": self.gain_set}

@@ -20,12 +20,18 @@ from fo_envs.controllers.rrpr import (
 from fo_envs.core.controlled_env import ControlledEnv
 from fo_envs.core.metrics import EpisodeMetrics
 from fo_envs.core.validation import check_choice, check_positive, check_time_steps
-from fo_envs.envs.rrpr.model import RrprScara
+from fo_envs.envs.rrpr.model import Q3_RANGE, RrprScara
 from fo_envs.envs.rrpr.path import PATH_ORDERS, IsoPath
 
 #: default gain set per controller (Table III): the PD is set a, the PDD^1/2 the strongest, f
 DEFAULT_GAIN_SET = {"pd": "a", "pdd": "f"}
 SETTLING_BAND = 1e-3  # m, after the path ends
+#: task="benchmark": the path speed (m/s), uniform between the paper's two speeds (Figures 8-9)
+BENCHMARK_SPEED = (0.25, 0.5)
+#: task="benchmark": the payload at point E (kg), uniform; not in the controller's model
+BENCHMARK_PAYLOAD = (0.0, 2.0)
+#: task="benchmark": the order of the vertices, each with probability 1/2 (path.PATH_ORDERS)
+BENCHMARK_PATH_ORDERS = ("perimeter", "listed")
 _E_SCALE = 0.01  # m (and rad): tracking errors are centimetres at these gains
 _DE_SCALE = 0.1  # per s
 _HE_SCALE = 0.1  # per s^1/2
@@ -106,12 +112,14 @@ class ScaraIsoPathEnv(ControlledEnv, EzPickle):
         sensor_noise_std: float = 0.0,
         metrics_every_substep: bool = False,
         render_mode: str | None = None,
+        task: str = "paper",
+        action_delay: int = 0,
     ):
         EzPickle.__init__(
             self, scheme, controller, gain_set, speed, xi, action_mode, path_order, kp, kd, khd, wn,
             alpha_max, gravity, gravity_compensation, elbow, t_rest, control_dt, physics_dt,
             residual_scale, command_scale, effort_weight, saturation_weight, max_tracking_error,
-            sensor_noise_std, metrics_every_substep, render_mode,
+            sensor_noise_std, metrics_every_substep, render_mode, task, action_delay,
         )
         # first: the model and the controller divide by the time steps
         check_time_steps(control_dt, physics_dt)
@@ -181,8 +189,9 @@ class ScaraIsoPathEnv(ControlledEnv, EzPickle):
             residual_scale=0.1 * self.tau_max if residual_scale is None else residual_scale,
             command_scale=self.actuator_limit if command_scale is None else command_scale,
             command_limit=self.actuator_limit, obs_names=obs_names, render_mode=render_mode,
-            metrics_every_substep=metrics_every_substep,
+            metrics_every_substep=metrics_every_substep, task=task, action_delay=action_delay,
         )
+        self._paper_path = self.path
         self._obs_scale = np.concatenate([
             [_E_SCALE] * 8, [_DE_SCALE] * 4, [_HE_SCALE] * 4, [1.0] * 8, self.command_scale,
             [self.path.speed] * 3, [1.0],
@@ -203,7 +212,21 @@ class ScaraIsoPathEnv(ControlledEnv, EzPickle):
         return self.path(t)[0] - self.arm.end_effector_position()
 
     # ---- scenario hooks -----------------------------------------------------------
+    def _scenario_sample_task(self, rng: np.random.Generator) -> dict:
+        return {"speed": float(rng.uniform(*BENCHMARK_SPEED)),
+                "payload": float(rng.uniform(*BENCHMARK_PAYLOAD)),
+                "path_order": BENCHMARK_PATH_ORDERS[int(rng.integers(len(BENCHMARK_PATH_ORDERS)))]}
+
     def _scenario_reset(self, options: dict) -> None:
+        c = self.task_conditions
+        if c:  # the path starts at A' in either order, so q_start holds
+            self.path = IsoPath(c["speed"], c["path_order"], t_rest=self.path.t_rest)
+        else:
+            self.path = self._paper_path
+        self.n_steps = int(round(self.path.duration / self.control_dt))
+        payload = c.get("payload", 0.0)
+        if payload != self.arm.payload:  # the paper task never touches the model
+            self.arm.set_payload(payload)
         self.arm.set_joint_state(self.q_start)
         self.controller.reset()  # at rest on the reference before t = 0
         self.metrics = EpisodeMetrics(self.metrics_dt, ("x", "y", "z"), self.command_names)
@@ -251,6 +274,15 @@ class ScaraIsoPathEnv(ControlledEnv, EzPickle):
 
     def _scenario_terminated(self) -> bool:
         return bool(np.linalg.norm(self._e_true) > self.max_tracking_error)
+
+    def _scenario_cost_terms(self, command: np.ndarray) -> dict[str, float]:
+        """``tracking_limit``: |x_d - x| > max_tracking_error (the episode ends); ``stroke_limit``:
+        the quill at an end of its stroke Q3_RANGE (the end stop)."""
+        e = self.tracking_error(self.time)
+        q3 = self.arm.joint_positions()[2]
+        lo, hi = Q3_RANGE
+        return {"tracking_limit": float(np.linalg.norm(e) > self.max_tracking_error),
+                "stroke_limit": float(not lo < q3 < hi)}
 
     def _scenario_info(self) -> dict:
         return {"scheme": self.scheme, "gain_set": self.gain_set, "speed": self.path.speed}

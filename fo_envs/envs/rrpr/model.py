@@ -25,6 +25,8 @@ XML_PATH = Path(__file__).with_name("rrpr.xml")
 JOINTS = ("q1", "q2", "q3", "q4")
 #: the stroke of the prismatic joint 3 (m); the paper gives none (docs/rrpr_scara.md)
 Q3_RANGE = (0.0, 0.8)
+#: radius (m) of the solid sphere a payload is modelled as, centred on point E
+PAYLOAD_RADIUS = 0.05
 
 
 @dataclass(frozen=True)
@@ -69,6 +71,36 @@ class RrprScara:
         self._qadr = np.array([self.model.jnt_qposadr[j] for j in jid])
         self._vadr = np.array([self.model.jnt_dofadr[j] for j in jid])
         self._site_e = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "E")
+        self._link4 = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "link4")
+        # link 4 as Table II has it, to restore exactly when the payload is removed
+        self._link4_default = (float(self.model.body_mass[self._link4]),
+                               self.model.body_ipos[self._link4].copy(),
+                               self.model.body_inertia[self._link4].copy())
+        self.payload = 0.0
+
+    def set_payload(self, mass: float) -> None:
+        """Carry ``mass`` (kg) at point E, a solid sphere of radius PAYLOAD_RADIUS, in the MuJoCo
+        model only (link 4's mass, centre of mass and inertia); the analytic model (``params``)
+        stays Table II's, as a controller's model that does not know the payload. 0 restores
+        link 4 exactly."""
+        if not (np.isfinite(mass) and mass >= 0):
+            raise ValueError(f"payload mass must be finite and >= 0 kg, got {mass!r}")
+        b = self._link4
+        m4, c4, i4 = self._link4_default
+        if mass == 0:
+            self.model.body_mass[b], self.model.body_ipos[b], self.model.body_inertia[b] = m4, c4, i4
+        else:
+            e = self.model.site_pos[self._site_e]  # point E in link 4's frame
+            m = m4 + mass
+            com = (m4 * c4 + mass * e) / m
+            d4, dp = c4 - com, e - com
+            parallel = lambda mi, d: mi * (d @ d - d**2)  # noqa: E731 (diagonal of the shift term)
+            sphere = 0.4 * mass * PAYLOAD_RADIUS**2
+            self.model.body_mass[b] = m
+            self.model.body_ipos[b] = com
+            self.model.body_inertia[b] = i4 + parallel(m4, d4) + sphere + parallel(mass, dp)
+        mujoco.mj_setConst(self.model, self.data)
+        self.payload = float(mass)
 
     # ---- analytic model -----------------------------------------------------------
     def forward_kinematics(self, q) -> np.ndarray:

@@ -35,6 +35,17 @@ _HE_SCALE = 2e-2  # m s^-1/2
 _X_SCALE = 0.1  # m
 _XDOT_SCALE = 0.2  # m/s
 
+# task="benchmark" (case A): the ranges of the conditions drawn per episode (uniform; reasons in
+# docs/puu.md, "Benchmark task"). The paper's case A (0.1, 0.1, 0.1) m in 0.5 s is a corner of them.
+#: m, on each axis: the approach/depart move from home (the paper's is the corner (0.1, 0.1, 0.1))
+BENCHMARK_DISPLACEMENT = 0.1
+#: m: the shortest move drawn (shorter ones are redrawn: the 2 % settling band would be sub-mm)
+BENCHMARK_MIN_DISTANCE = 0.05
+BENCHMARK_T_RAMP = (0.5, 1.0)  # s, Table 3's two ramp times
+BENCHMARK_T_STOP = (1.5, 3.0)  # s, up to the paper's 3 s; settling takes < 0.4 s (Table 3)
+#: kg on the platform (m_mp = 5 kg), unknown to the gravity compensation and to the gains
+BENCHMARK_PAYLOAD = (0.0, 0.5)
+
 
 class PuuContactEnv(ControlledEnv, EzPickle):
     """3-PUU parallel robot under KD / KDHD / KDHDc impedance control (Bruzzone et al. 2022).
@@ -50,6 +61,36 @@ class PuuContactEnv(ControlledEnv, EzPickle):
     stiffness, damping, position and (tilted) normal. The action is a residual motor
     force added to the classical command (``action_mode="residual"``) or the whole
     force (``"direct"``).
+
+    ## Arguments (the benchmark's; the others in docs/puu.md)
+
+    * ``task``: ``"paper"`` (default), the case's one episode; ``"benchmark"`` (case A only), an
+      episode drawn at ``reset(seed=...)`` (Starting State); ``displacement``, ``t_ramp``,
+      ``t_stop`` and ``duration`` must then keep their defaults (the benchmark draws them).
+    * ``action_delay``: control periods (5 ms each) between a command and its application (0).
+    * ``sensor_noise_std``: std (m) of Gaussian noise on the three measured slider positions the
+      controller (and the observation) sees; 0 by default (the paper's encoders are noise-free).
+
+    ## Starting State
+
+    At rest at home (the reference's start). Benchmark task (uniform draws): the move's three
+    components each in [-0.1, 0.1] m (at least 5 cm long), t_ramp 0.5-1 s, t_stop 1.5-3 s, a
+    payload of 0-0.5 kg on the platform that the gravity compensation does not know; in the reset
+    info's ``"conditions"``, not in the observation.
+
+    ## Episode End
+
+    Truncation at the duration: 2 (t_ramp + t_stop), 7 s in case A (4-8 s in the benchmark), 3 s in
+    cases B and C. Termination when the error exceeds ``max_tracking_error`` or the simulation
+    diverges.
+
+    ## Cost (``info["cost"]``, ``info["cost_terms"]``)
+
+    ``tracking_limit``: the true error exceeds ``max_tracking_error`` on an axis (the step that
+    terminates); ``force_peak``: a motor's force net of gravity compensation over
+    ``force_peak_limit`` (50 N, the reward's limit; Table 3's peaks are 8-50 N, the paper's 100 N
+    loads of cases B and C exceed it by design); ``saturation``: a motor at ``force_limit`` (never
+    without one: the paper leaves saturation out, Section 6).
 
     ## Action space (Box(-1, 1, (3,)))
 
@@ -81,6 +122,8 @@ class PuuContactEnv(ControlledEnv, EzPickle):
     ## Version History
 
     * v0: initial version.
+    * v0: task, action_delay, sensor_noise_std and info['cost'] added; the default (paper) episode
+      is unchanged.
     """
 
     def __init__(
@@ -117,6 +160,9 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         surface_normal=(0.0, 0.0, 1.0),
         metrics_every_substep: bool = False,
         render_mode: str | None = None,
+        task: str = "paper",
+        action_delay: int = 0,
+        sensor_noise_std: float = 0.0,
     ):
         EzPickle.__init__(
             self, controller, case, comparison, action_mode, stiffness, external_force,
@@ -125,7 +171,7 @@ class PuuContactEnv(ControlledEnv, EzPickle):
             residual_scale, command_scale,
             effort_scale, effort_weight, peak_weight, force_peak_limit, max_tracking_error,
             force_limit, surface_stiffness, surface_damping, surface_point, surface_normal,
-            metrics_every_substep, render_mode,
+            metrics_every_substep, render_mode, task, action_delay, sensor_noise_std,
         )
         # first: the model and the controller divide by the time steps
         check_time_steps(control_dt, physics_dt)
@@ -140,6 +186,17 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         for name, v in (("effort_weight", effort_weight), ("peak_weight", peak_weight)):
             if not np.isfinite(v) or v < 0:
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+        if not np.isfinite(sensor_noise_std) or sensor_noise_std < 0:
+            raise ValueError(f"sensor_noise_std must be finite and >= 0 m, got {sensor_noise_std!r}")
+        if task == "benchmark":
+            if case != "A":
+                raise ValueError(f"task='benchmark' is defined for case 'A' (valid: 'A'), got case {case!r}")
+            fixed = [k for k, v, v0 in (("displacement", displacement, None), ("t_ramp", t_ramp, 0.5),
+                                        ("t_stop", t_stop, 3.0), ("duration", duration, None)) if v != v0]
+            if fixed:
+                raise ValueError(f"task='benchmark' draws the motion itself; leave {', '.join(fixed)} "
+                                 "at the default (or use task='paper' to set them)")
+        self.sensor_noise_std = float(sensor_noise_std)
         k0, f0, rot0 = CASE_DEFAULTS[case]
         self.controller_name = controller
         self.case = case
@@ -190,6 +247,7 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         if not np.isfinite(total) or total <= 0:
             raise ValueError(f"duration must be finite and > 0 s, got {duration!r}")
         self.duration = total
+        self.paper_reference, self.paper_duration = self.reference, total  # the benchmark draws its own
         self.effort_scale = float(effort_scale)
         self.effort_weight = float(effort_weight)
         self.peak_weight = float(peak_weight)
@@ -205,6 +263,7 @@ class PuuContactEnv(ControlledEnv, EzPickle):
             action_mode=action_mode, command_names=("tau_1", "tau_2", "tau_3"),
             residual_scale=residual_scale, command_scale=command_scale, command_limit=force_limit,
             obs_names=obs_names, render_mode=render_mode, metrics_every_substep=metrics_every_substep,
+            task=task, action_delay=action_delay,
         )
         self._obs_scale = np.concatenate([
             [_E_SCALE] * 3, [_DE_SCALE] * 3, [_HE_SCALE] * 3, [_X_SCALE] * 3, [_XDOT_SCALE] * 3,
@@ -221,7 +280,28 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         self._fc: list[np.ndarray] = []
 
     # ---- scenario hooks -----------------------------------------------------------
+    def _scenario_sample_task(self, rng: np.random.Generator) -> dict:
+        """The benchmark's case-A episode (the class docstring's Starting State; docs/puu.md)."""
+        while True:  # redraw a move shorter than BENCHMARK_MIN_DISTANCE (about 1 in 60 draws)
+            d = rng.uniform(-BENCHMARK_DISPLACEMENT, BENCHMARK_DISPLACEMENT, 3)
+            if np.linalg.norm(d) >= BENCHMARK_MIN_DISTANCE:
+                break
+        out = {f"d{c}": float(v) for c, v in zip(AXES, d, strict=True)}
+        out["t_ramp"] = float(rng.uniform(*BENCHMARK_T_RAMP))
+        out["t_stop"] = float(rng.uniform(*BENCHMARK_T_STOP))
+        out["payload"] = float(rng.uniform(*BENCHMARK_PAYLOAD))
+        return out
+
     def _scenario_reset(self, options: dict) -> None:
+        c = self.task_conditions
+        if c:  # benchmark: this episode's move and payload
+            move = np.array([c["dx"], c["dy"], c["dz"]])
+            self.reference = GoReturnSetpoint(self.robot.x_home, [move], c["t_ramp"], c["t_stop"], 0.0)
+            self.duration = self.reference.duration
+        else:
+            self.reference, self.duration = self.paper_reference, self.paper_duration
+        self.n_steps = int(round(self.duration / self.control_dt))
+        self.robot.set_payload(c.get("payload", 0.0))
         self.robot.set_platform_position(self.reference(0.0)[0])
         self.robot.apply_force(self.external_force)
         self.controller.reset()
@@ -229,6 +309,8 @@ class PuuContactEnv(ControlledEnv, EzPickle):
 
     def _scenario_classical_command(self) -> np.ndarray:
         q, qdot = self.robot.slider_positions(), self.robot.slider_velocities()
+        if self.sensor_noise_std > 0:  # the encoders' reading; the velocities stay the true ones
+            q = q + self.np_random.normal(0.0, self.sensor_noise_std, 3)
         x = self.robot.forward_kinematics(q)
         jac_inv = np.linalg.inv(self.robot.jacobian(x))  # dx/dq: J_p^-T = (J_p^-1)^T
         x_d, v_d, _ = self.reference(self.time)
@@ -275,6 +357,16 @@ class PuuContactEnv(ControlledEnv, EzPickle):
 
     def _scenario_terminated(self) -> bool:
         return bool(np.abs(self._e_true).max() > self.max_tracking_error)
+
+    def _scenario_cost_terms(self, command: np.ndarray) -> dict[str, float]:
+        """``tracking_limit`` (error over ``max_tracking_error``), ``force_peak`` (a motor's force net
+        of gravity compensation over ``force_peak_limit``), ``saturation`` (a motor at ``force_limit``).
+        The paper bounds none of them (Section 6); the limits are this env's keywords."""
+        net = np.abs(command - self._tau_g)
+        saturated = self.command_limit is not None and bool(np.any(np.abs(command) >= self.command_limit))
+        return {"tracking_limit": float(np.abs(self._e_true).max() > self.max_tracking_error),
+                "force_peak": float(net.max() > self.force_peak_limit),
+                "saturation": float(saturated)}
 
     def _scenario_metrics(self) -> dict:
         """Table 3's indices per axis and actuator, plus the steady-state displacement."""

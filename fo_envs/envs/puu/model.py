@@ -308,6 +308,7 @@ class PuuRobot:
         self._vadr = np.array([self.model.jnt_dofadr[jid(n)] for n in ACTUATED_JOINTS])
         self._site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "platform_centre")
         self.platform_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "platform")
+        self._platform_mass = float(self.model.body_mass[self.platform_body])
         self._u = p.u
         self._c = p.rho * self._u[:, :2]
         if surface is not None:
@@ -463,6 +464,19 @@ class PuuRobot:
         if self.surface is None:
             return 0.0
         return float(-self.data.qpos[self._q_surface])
+
+    def set_payload(self, mass: float) -> None:
+        """Carry ``mass`` (kg) on the platform, at its centre of mass (0: the model as built).
+
+        The analytic model (gravity compensation, the gains' m_mp) keeps Table 1's masses, as a
+        controller that does not know the payload would. The model is touched only when the mass
+        changes, so the default episode runs on the compiled model itself."""
+        if not np.isfinite(mass) or mass < 0:
+            raise ValueError(f"payload mass must be finite and >= 0 kg, got {mass!r}")
+        total = self._platform_mass + float(mass)
+        if self.model.body_mass[self.platform_body] != total:
+            self.model.body_mass[self.platform_body] = total
+            mujoco.mj_setConst(self.model, self.data)  # the mass-derived constants the solver uses
 
     def apply_force(self, f) -> None:
         """A constant external force (N, world frame) on the platform centre."""

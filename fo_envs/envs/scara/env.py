@@ -29,6 +29,25 @@ _THDOT_SCALE = 2.0  # rad/s
 _V_REF = 0.625  # m/s, the set point's peak velocity with the default motion
 _A_REF = 10.4167  # m/s^2, its acceleration
 
+# task="benchmark": the ranges of the conditions drawn per episode (uniform; reasons in docs/scara.md,
+# "Benchmark task"). The paper's case (d = 0.15 m, t_mov = 0.3 s, alpha = 0.2, no payload) is the
+# fastest, longest, most abrupt motion of the ranges: the paper's tuning holds over all of them.
+#: m, on each axis: the centre of the episode's motion around x_ref (a work spot in the central zone)
+BENCHMARK_CENTRE_OFFSET = 0.05
+#: m: the length of each phase's move, in a direction drawn uniformly on the sphere
+BENCHMARK_DISPLACEMENT = (0.05, 0.15)
+BENCHMARK_T_MOV = (0.3, 0.6)  # s
+BENCHMARK_T_STOP = (0.5, 1.0)  # s
+BENCHMARK_ACCEL_FRACTION = (0.2, 0.4)  # alpha, the acceleration and deceleration share of t_mov
+#: kg at the end-effector, unknown to the gravity compensation (up to link 6's own 3 kg)
+BENCHMARK_PAYLOAD = (0.0, 3.0)
+#: the safe workspace every set point stays in: the elbow theta_2 away from the stretched and folded
+#: singularities, the parallelogram theta_3 within the balancing spring's design range (deg)
+BENCHMARK_THETA2_DEG = (30.0, 150.0)
+BENCHMARK_THETA3_DEG = 35.0
+#: the motion keywords the benchmark draws itself (with task="benchmark" they must keep their defaults)
+_MOTION_DEFAULTS = {"displacement": 0.15, "t_mov": 0.3, "t_stop": 1.0, "accel_fraction": 0.2}
+
 
 #: The gains exactly as printed in the paper: ``gym.make(ID, **SCARA_PRINTED_GAINS)``.
 #: With them the 5 ms loop is unstable for KHD (and for every controller with
@@ -54,6 +73,37 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
     Ts = 5 ms, n = 10, the gains of Section 5. The action is a residual joint
     torque added to the classical command (``action_mode="residual"``), or the
     whole torque (``"direct"``).
+
+    ## Arguments (the benchmark's; the others in docs/scara.md)
+
+    * ``task``: ``"paper"`` (default), the paper's one episode; ``"benchmark"``, an episode drawn at
+      ``reset(seed=...)`` (Starting State). With it, ``displacement``, ``t_mov``, ``t_stop``,
+      ``accel_fraction`` must keep their defaults and ``payload_mass_range`` must be None (the
+      benchmark draws them); ``payload_mass`` adds to the drawn payload.
+    * ``action_delay``: control periods (5 ms each) between a command and its application (0).
+    * ``sensor_noise_std``: std (rad) of Gaussian noise on the measured joint angles the controller
+      (and the observation) sees; 0 by default.
+
+    ## Starting State
+
+    Paper task: at rest at theta_ref, the set point at x_ref. Benchmark task (uniform draws): the
+    motion's centre within +-5 cm of x_ref on each axis; six go-return moves of 5-15 cm, each in a
+    direction uniform on the sphere, every set point inside the safe workspace (theta_2 in
+    [30, 150] deg, |theta_3| <= 35 deg); t_mov 0.3-0.6 s, t_stop 0.5-1 s, alpha 0.2-0.4 (one per
+    episode); a payload of 0-3 kg the gravity compensation does not know. The arm starts at rest
+    at the centre; ``reset`` info ``"conditions"`` holds the draw, the observation does not.
+
+    ## Episode End
+
+    Truncation after the 12 moves and stops, 12 (t_mov + t_stop): 15.6 s (3120 steps) in the paper
+    task, 9.6-19.2 s in the benchmark. Termination when the error exceeds ``max_tracking_error`` or
+    the simulation diverges.
+
+    ## Cost (``info["cost"]``, ``info["cost_terms"]``)
+
+    ``tracking_limit``: the true end-effector error exceeds ``max_tracking_error`` on an axis (the
+    step that terminates); ``saturation``: a joint torque at ``torque_limit`` (never without one:
+    the paper does not bound the torques).
 
     ## Action space (Box(-1, 1, (4,)))
 
@@ -86,6 +136,8 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
     ## Version History
 
     * v0: initial version.
+    * v0: task, action_delay, sensor_noise_std and info['cost'] added; the default (paper) episode
+      is unchanged.
     """
 
     def __init__(
@@ -115,13 +167,15 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
         sensor_noise_std: float = 0.0,
         metrics_every_substep: bool = False,
         render_mode: str | None = None,
+        task: str = "paper",
+        action_delay: int = 0,
     ):
         EzPickle.__init__(
             self, controller, action_mode, d_xyz, hd_xyz, hd_theta, k_xyz, error_derivative,
             control_dt, physics_dt, filter_order, displacement, t_mov, t_stop,
             accel_fraction, residual_scale, command_scale, effort_scale, effort_weight,
             torque_limit, max_tracking_error, payload_mass, payload_mass_range,
-            sensor_noise_std, metrics_every_substep, render_mode,
+            sensor_noise_std, metrics_every_substep, render_mode, task, action_delay,
         )
         # first: the model and the controller divide by the time steps
         check_time_steps(control_dt, physics_dt)
@@ -141,6 +195,15 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
                 raise ValueError(
                     f"payload_mass_range must be (lo, hi) with 0 <= lo <= hi kg, got {payload_mass_range!r}"
                 )
+        if task == "benchmark":
+            given = {"displacement": displacement, "t_mov": t_mov, "t_stop": t_stop,
+                     "accel_fraction": accel_fraction}
+            fixed = [k for k, v in given.items() if v != _MOTION_DEFAULTS[k]]
+            fixed += ["payload_mass_range"] if payload_mass_range is not None else []
+            if fixed:
+                raise ValueError(
+                    f"task='benchmark' draws the motion and the payload itself; leave {', '.join(fixed)} "
+                    "at the default (or use task='paper' to set them)")
         self.controller_name = controller
         self.arm = ScaraArm()
         self.mj_model, self.mj_data = self.arm.model, self.arm.data
@@ -149,10 +212,11 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
             dt=control_dt, n=filter_order, error_derivative=error_derivative,
         )
         self.x_ref = self.arm.forward_kinematics(THETA_REF)
-        self.setpoint = GoReturnSetpoint(
+        self.paper_setpoint = GoReturnSetpoint(
             x0=self.x_ref, displacements=scara_displacements(displacement),
             t_mov=t_mov, t_stop=t_stop, alpha=accel_fraction,
         )
+        self.setpoint = self.paper_setpoint  # the episode's; the benchmark task draws one per reset
         self.effort_scale = self._per_actuator("effort_scale", effort_scale, 4)
         self.effort_weight = float(effort_weight)
         self.max_tracking_error = float(max_tracking_error)
@@ -172,7 +236,7 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
             action_mode=action_mode, command_names=("tau_1", "tau_2", "tau_3", "tau_4"),
             residual_scale=residual_scale, command_scale=command_scale,
             command_limit=torque_limit, obs_names=obs_names, render_mode=render_mode,
-            metrics_every_substep=metrics_every_substep,
+            metrics_every_substep=metrics_every_substep, task=task, action_delay=action_delay,
         )
         self._obs_scale = np.concatenate([
             [_E_SCALE] * 3 + [_E_TH_SCALE], [_DE_SCALE] * 4, [_HE_SCALE] * 4, [1.0] * 4,
@@ -186,13 +250,56 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
         self._ref_time = 0.0
 
     # ---- scenario hooks -----------------------------------------------------------
+    def in_safe_workspace(self, x) -> bool:
+        """Whether the point E at ``x`` ([x, y, z], m) is inside the benchmark's safe workspace
+        (reachable, theta_2 and theta_3 within ``BENCHMARK_THETA2_DEG``, ``BENCHMARK_THETA3_DEG``)."""
+        try:
+            theta = self.arm.inverse_kinematics([*x, 0.0])
+        except ValueError:
+            return False
+        t2, t3 = np.rad2deg(theta[1]), np.rad2deg(theta[2])
+        lo, hi = BENCHMARK_THETA2_DEG
+        return bool(lo <= t2 <= hi and abs(t3) <= BENCHMARK_THETA3_DEG)
+
+    def _scenario_sample_task(self, rng: np.random.Generator) -> dict:
+        """The benchmark's episode (the class docstring's Starting State; docs/scara.md)."""
+        centre = self.x_ref[:3] + rng.uniform(-BENCHMARK_CENTRE_OFFSET, BENCHMARK_CENTRE_OFFSET, 3)
+        out = {f"centre_{c}": float(v) for c, v in zip("xyz", centre, strict=True)}
+        along = np.linspace(0.0, 1.0, 11)
+        for i in range(1, 7):
+            for _ in range(1000):  # redraw a move that would leave the safe workspace (a few % do)
+                u = rng.normal(size=3)
+                dx = rng.uniform(*BENCHMARK_DISPLACEMENT) * u / np.linalg.norm(u)
+                if all(self.in_safe_workspace(centre + s * dx) for s in along):
+                    break
+            else:  # cannot happen with these ranges: the centre is always well inside
+                raise RuntimeError(f"no move from the centre {centre.tolist()} m stays in the workspace")
+            out.update({f"d{c}_{i}": float(v) for c, v in zip("xyz", dx, strict=True)})
+        out["t_mov"] = float(rng.uniform(*BENCHMARK_T_MOV))
+        out["t_stop"] = float(rng.uniform(*BENCHMARK_T_STOP))
+        out["accel_fraction"] = float(rng.uniform(*BENCHMARK_ACCEL_FRACTION))
+        out["payload"] = float(rng.uniform(*BENCHMARK_PAYLOAD))
+        return out
+
     def _scenario_reset(self, options: dict) -> None:
+        c = self.task_conditions
         payload = self.payload_mass
-        if self.payload_mass_range is not None:
-            payload += float(self.np_random.uniform(*self.payload_mass_range))
+        if c:  # benchmark: this episode's motion, start and payload
+            centre = np.array([c["centre_x"], c["centre_y"], c["centre_z"], 0.0])
+            moves = [np.array([c[f"dx_{i}"], c[f"dy_{i}"], c[f"dz_{i}"], 0.0]) for i in range(1, 7)]
+            self.setpoint = GoReturnSetpoint(x0=centre, displacements=moves, t_mov=c["t_mov"],
+                                             t_stop=c["t_stop"], alpha=c["accel_fraction"])
+            theta0 = self.arm.inverse_kinematics(centre)
+            payload += c["payload"]
+        else:
+            self.setpoint = self.paper_setpoint
+            theta0 = THETA_REF
+            if self.payload_mass_range is not None:
+                payload += float(self.np_random.uniform(*self.payload_mass_range))
+        self.n_steps = int(round(self.setpoint.duration / self.control_dt))
         self.arm.set_payload(payload)
         self.payload = payload
-        self.arm.set_joint_state(THETA_REF)
+        self.arm.set_joint_state(theta0)
         self._ref_time = -1.0
         self.controller.reset()
         self.metrics = EpisodeMetrics(self.metrics_dt, ("x", "y", "z"), self.command_names)
@@ -246,6 +353,13 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
 
     def _scenario_terminated(self) -> bool:
         return bool(np.abs(self._e_true).max() > self.max_tracking_error)
+
+    def _scenario_cost_terms(self, command: np.ndarray) -> dict[str, float]:
+        """``tracking_limit``: the error over ``max_tracking_error``; ``saturation``: a torque at
+        ``torque_limit`` (the paper bounds neither; both limits are this env's keywords)."""
+        saturated = self.command_limit is not None and bool(np.any(np.abs(command) >= self.command_limit))
+        return {"tracking_limit": float(np.abs(self._e_true).max() > self.max_tracking_error),
+                "saturation": float(saturated)}
 
     def _scenario_info(self) -> dict:
         return {"payload": self.payload}

@@ -138,6 +138,11 @@ def test_paper_case_apd_crashes_nmpc_does_not():
     assert 1.0 < m["time_to_stop"] < 3.0  # the paper: stopped after about 2 s
     assert m["final_in_sew"] == 1.0
     assert m["f_peak_over_fmax"] > 0  # measured impulses exceed f_max (paper: by 20 N and 50 N)
+    # the cost: no crash, but the slack cables and the impulses of Section 5.4; the APD crashes once
+    terms = m["cost_terms"]
+    assert terms["crash"] == 0 and terms["slack"] > 0 and terms["force_limit"] > 0
+    assert m["violated"] and m["cost"] == sum(m["cost_terms"].values())
+    assert m_apd["cost_terms"]["crash"] == 1.0
     for key in ("f_peak_1", "slack_time_4", "vx_max", "vy_min", "path_length", "solve_time_mean_us"):
         assert np.isfinite(m[key])
 
@@ -194,3 +199,120 @@ def test_quick_reproduction_schema(tmp_path):
     assert set(t) == {"daqp", "slsqp", "slsqp10"}
     assert t["slsqp"]["cost_above_daqp_max"] > -1e-9  # SLSQP never beats the exact optimum
     assert t["daqp"]["n"] == 600
+
+
+# ---- the benchmark task, the options and the cost (issue 13) ---------------------------------------
+SHORT = dict(duration=0.3, break_time=0.1)
+
+
+def _rollout(env, seed, actions):
+    obs, info = env.reset(seed=seed)
+    out, costs = [obs], []
+    for a in actions:
+        obs, _, term, trunc, step_info = env.step(a)
+        out.append(obs)
+        costs.append(step_info["cost_terms"])
+        if term or trunc:
+            break
+    return info, np.array(out), costs
+
+
+def test_paper_task_keyword_and_zero_delay_give_the_default_episode():
+    acts = [np.full(4, 0.3 * np.sin(k)) for k in range(300)]
+    _, ref, _ = _rollout(CableFailureRecoveryEnv(**SHORT), 0, acts)
+    info, same, _ = _rollout(CableFailureRecoveryEnv(task="paper", action_delay=0, **SHORT), 0, acts)
+    np.testing.assert_array_equal(ref, same)
+    assert info["conditions"] == {}
+    _, delayed, _ = _rollout(CableFailureRecoveryEnv(action_delay=1, **SHORT), 0, acts)
+    assert not np.array_equal(ref, delayed)
+
+
+def test_benchmark_conditions_in_range_and_by_seed():
+    env = CableFailureRecoveryEnv(task="benchmark", duration=0.6)
+    draws = [env._scenario_sample_task(np.random.default_rng(s)) for s in range(200)]
+    from fo_envs.envs.cdpr import env as cdpr_env
+
+    (x_lo, x_hi), (y_lo, y_hi) = cdpr_env.BENCHMARK_START_BOX
+    for c in draws:
+        assert x_lo <= c["start_x"] <= x_hi and y_lo <= c["start_y"] <= y_hi
+        assert env.workspace_pre.contains((c["start_x"], c["start_y"]))
+        assert c["broken_cable"] in (1, 2, 3, 4)
+        assert cdpr_env.BENCHMARK_BREAK_TIME[0] <= c["break_time"] <= cdpr_env.BENCHMARK_BREAK_TIME[1]
+        assert cdpr_env.BENCHMARK_MASS[0] <= c["platform_mass"] <= cdpr_env.BENCHMARK_MASS[1]
+    assert {c["broken_cable"] for c in draws} == {1, 2, 3, 4}
+    acts = [np.zeros(4)] * 60
+    a, obs_a, _ = _rollout(env, 300_000_000, acts)
+    b, obs_b, _ = _rollout(env, 300_000_000, acts)
+    c, _, _ = _rollout(env, 300_000_001, acts)
+    assert a["conditions"] == b["conditions"] != c["conditions"]
+    np.testing.assert_array_equal(obs_a, obs_b)
+    # the drawn mass is the plant's, and it is set again on every reset
+    assert env.mj_model.body_mass[env._platform_body] == c["conditions"]["platform_mass"]
+    rob = env.robot
+    env.reset(seed=300_000_000)
+    mass = a["conditions"]["platform_mass"]
+    assert env.mj_model.body_mass[env._platform_body] == mass
+    at = structure_matrix(P.anchor_matrix, rob.position())
+    np.testing.assert_allclose(at @ rob.forces + mass * GRAVITY, 0.0, atol=1e-6)  # held at rest
+    assert CableFailureRecoveryEnv().mj_model.body_mass[env._platform_body] == P.mass
+
+
+def test_benchmark_observation_hides_which_cable_breaks_and_when():
+    """Two episodes that differ only in the cable that will break and when observe the same until
+    the first break; the shape is the paper's."""
+    cond = {"start_x": 0.1, "start_y": 0.6, "platform_mass": 1.2}
+    envs = []
+    for cable, t_break in ((2, 0.02), (4, 0.04)):
+        env = CableFailureRecoveryEnv(task="benchmark", duration=0.05)
+        env._scenario_sample_task = lambda rng, c={**cond, "broken_cable": cable, "break_time": t_break}: c
+        envs.append(env)
+    runs = [_rollout(env, 0, [np.zeros(4)] * 100)[1] for env in envs]
+    assert runs[0].shape[1] == 24
+    k = int(round(0.02 / 5e-4))
+    np.testing.assert_array_equal(runs[0][:k], runs[1][:k])
+    assert not np.array_equal(runs[0][k + 1], runs[1][k + 1])  # the break is then observed
+
+
+def test_cost_terms_fire_on_their_violations():
+    # the APD's hold before the break: no constraint violated
+    _, _, costs = _rollout(CableFailureRecoveryEnv(duration=0.1, break_time=0.5), 0, [np.zeros(4)] * 200)
+    assert set(costs[0]) == {"crash", "slack", "force_limit"}
+    assert all(sum(c.values()) == 0 for c in costs)
+    # no drive torque: the cables go slack; full torque: the forces pass f_max
+    direct = CableFailureRecoveryEnv(action_mode="direct", duration=0.05, break_time=0.5)
+    assert any(c["slack"] for c in _rollout(direct, 0, [np.zeros(4)] * 100)[2])
+    assert any(c["force_limit"] for c in _rollout(direct, 0, [np.ones(4)] * 100)[2])
+    # the platform on the ground: a crash
+    env = CableFailureRecoveryEnv(duration=0.05)
+    env.reset(seed=0)
+    env.robot.set_state(np.array([0.0, 0.01]))
+    _, _, term, _, info = env.step(np.zeros(4))
+    assert term and info["cost_terms"]["crash"] == 1.0 and info["metrics"]["violated"]
+
+
+def test_sensor_noise_changes_the_measurement_only_when_on():
+    quiet = _rollout(CableFailureRecoveryEnv(**SHORT), 0, [np.zeros(4)] * 30)[1]
+    noisy = CableFailureRecoveryEnv(sensor_noise_std=1e-4, **SHORT)
+    a = _rollout(noisy, 0, [np.zeros(4)] * 30)[1]
+    b = _rollout(noisy, 0, [np.zeros(4)] * 30)[1]
+    np.testing.assert_array_equal(a, b)  # drawn from the env's seeded generator
+    assert not np.array_equal(a, quiet)
+    assert np.abs(a[:, :2] - quiet[:, :2]).max() < 0.01  # 0.1 mm of noise on the pose (/ 0.5 m)
+    with pytest.raises(ValueError, match="sensor_noise_std"):
+        CableFailureRecoveryEnv(sensor_noise_std=-1.0)
+
+
+def test_check_env_on_the_benchmark_task():
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(CableFailureRecoveryEnv(task="benchmark", duration=0.6), skip_render_check=True)
+
+
+@pytest.mark.slow
+def test_nmpc_never_crashes_or_diverges_on_the_test_seeds():
+    from fo_envs.core.seeds import test_seeds
+
+    env = CableFailureRecoveryEnv(task="benchmark")
+    for seed in test_seeds(20):
+        m = env.classical_episode(seed)
+        assert not m["diverged"] and m["crash"] == 0.0, (seed, env.task_conditions)

@@ -21,14 +21,27 @@ CONTROLLERS = ("nmpc", "apd")
 #: the platform is "at rest" once its speed stays below this (m/s)
 REST_SPEED = 0.01
 
+# ``task="benchmark"``: the conditions of a deployed robot (docs/cdpr.md, "Benchmark task")
+#: start pose box (m): x, y; drawn uniformly inside it and inside the pre-failure SEW's core
+BENCHMARK_START_BOX = ((-0.35, 0.35), (0.45, 0.75))
+#: the start pose keeps this many grid cells (1 cm each) of pre-failure SEW around it
+BENCHMARK_START_MARGIN_CELLS = 3
+#: break time (s), uniform: the failure comes at any moment of the hold
+BENCHMARK_BREAK_TIME = (0.05, 0.5)
+#: true platform mass with its payload (kg), uniform; the controllers keep their model's m_p = 1 kg
+BENCHMARK_MASS = (0.8, 1.5)
 
-def hold_equilibrium(robot: CableRobot, apd: AugmentedPD, r_des) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+
+def hold_equilibrium(robot: CableRobot, apd: AugmentedPD, r_des,
+                     mass: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(r, theta, f_D): the closed-loop rest state of the platform held by the APD at ``r_des``.
 
     The cables stretch under load, so the APD (which measures only drum angles) holds the
     platform a fraction of a millimetre from ``r_des``; solve platform statics (2 equations)
-    and drum statics f_i = f_D,i (4) for r and theta."""
+    and drum statics f_i = f_D,i (4) for r and theta. ``mass``: the platform's true mass (kg;
+    default the model's m_p), which may differ from the APD's model of it (a payload)."""
     p = robot.params
+    mass = p.mass if mass is None else float(mass)
     r_des = np.asarray(r_des, dtype=float)
     m = robot.m
     zero = np.zeros(m)
@@ -43,7 +56,7 @@ def hold_equilibrium(robot: CableRobot, apd: AugmentedPD, r_des) -> tuple[np.nda
     def residual(z):
         r, theta = z[:2], z[2:]
         f, v, _ = robot.cable_state(r, np.zeros(2), theta, zero)
-        return np.concatenate([(v @ f + p.mass * GRAVITY) / p.f_max, (f - command(r, theta)) / p.f_max])
+        return np.concatenate([(v @ f + mass * GRAVITY) / p.f_max, (f - command(r, theta)) / p.f_max])
 
     theta0 = robot.static_state(r_des, command(r_des, zero))
     z, _, ok, msg = fsolve(residual, np.concatenate([r_des, theta0]), xtol=1e-12, full_output=True)
@@ -68,8 +81,32 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
       over the three remaining cables, with ideal failure detection and pose measurement;
     - ``"apd"``: the APD throughout, with no emergency strategy (it crashes, Section 5.2).
 
-    The episode ends (terminated) on a crash: the platform touches the frame (ground,
-    walls or top).
+    ## Starting State
+
+    ``task="paper"`` (default): the platform at rest at ``start``, held by the APD (in its
+    closed-loop equilibrium), cable ``broken_cable`` breaking at ``break_time`` (or drawn by
+    ``start_range``, ``break_time_range``, ``broken_cable="random"``). ``task="benchmark"`` draws
+    at ``reset(seed=...)`` (``info["conditions"]``; docs/cdpr.md): the start pose uniform in
+    x in [-0.35, 0.35] m, y in [0.45, 0.75] m inside the pre-failure SEW (3 cm from its border),
+    the broken cable uniform in 1-4, the break time uniform in [0.05, 0.5] s and the platform's
+    true mass (with its payload) uniform in [0.8, 1.5] kg; the controllers keep their model's
+    1 kg. None of it is observed (the broken cable only once it has broken).
+
+    ## Episode End
+
+    Terminated on a crash (the platform touches the frame: ground, walls or top) or a
+    divergence; truncated after ``duration`` (4 s, 8000 steps).
+
+    ## Arguments (beyond the paper's and the reward's keywords, docs/cdpr.md)
+
+    ``task`` ("paper", "benchmark"), ``action_delay`` (control periods, 0), ``sensor_noise_std``
+    (m, 0: Gaussian noise on what the controllers measure: the APD's cable lengths from the drum
+    angles and the NMPC's platform pose, also the observation's x, y).
+
+    ## Cost (``info["cost"]``, ``info["cost_terms"]``)
+
+    Per step, each 0 or 1: ``crash``, ``slack`` (an intact cable at zero force), ``force_limit``
+    (a measured cable force above f_max = 150 N).
 
     ## Action space (Box(-1, 1, (4,)))
 
@@ -107,7 +144,8 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
 
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version; task, action_delay, sensor_noise_std and info['cost'] added; the
+      default (paper) episode is unchanged.
     """
 
     def __init__(
@@ -140,6 +178,9 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
         force_penalty: float = 100.0,
         crash_penalty: float = 10.0,
         render_mode: str | None = None,
+        sensor_noise_std: float = 0.0,
+        task: str = "paper",
+        action_delay: int = 0,
     ):
         EzPickle.__init__(
             self, controller, action_mode, start, start_range, break_time, break_time_range,
@@ -147,7 +188,7 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
             nmpc_solver, nmpc_max_iter, apd_structure_at, apd_on_infeasible, drum_viscous_friction,
             damper_may_push, control_dt, physics_dt,
             residual_scale, command_scale, effort_weight, outside_penalty, slack_penalty,
-            force_penalty, crash_penalty, render_mode,
+            force_penalty, crash_penalty, render_mode, sensor_noise_std, task, action_delay,
         )
         # first: the model and the controller divide by the time steps
         check_time_steps(control_dt, physics_dt)
@@ -155,7 +196,7 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
         for name, v in (("start_range", start_range), ("effort_weight", effort_weight),
                         ("outside_penalty", outside_penalty), ("slack_penalty", slack_penalty),
                         ("force_penalty", force_penalty), ("crash_penalty", crash_penalty),
-                        ("break_time", break_time)):
+                        ("break_time", break_time), ("sensor_noise_std", sensor_noise_std)):
             if not np.isfinite(v) or v < 0:
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
         if not np.isfinite(duration) or duration <= 0:
@@ -188,6 +229,9 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
         self.effort_weight, self.outside_penalty = float(effort_weight), float(outside_penalty)
         self.slack_penalty, self.force_penalty = float(slack_penalty), float(force_penalty)
         self.crash_penalty = float(crash_penalty)
+        self.sensor_noise_std = float(sensor_noise_std)
+        self._platform_body = self.mj_model.body("platform").id
+        self.plant_mass = p.mass
         self.workspace_pre = static_workspace(p)
         obs_names = ("x", "y", "vx", "vy", "f_1", "f_2", "f_3", "f_4", "dtheta_1", "dtheta_2",
                      "dtheta_3", "dtheta_4", "fc_1", "fc_2", "fc_3", "fc_4", "broken_1", "broken_2",
@@ -196,7 +240,7 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
             control_dt=control_dt, physics_dt=physics_dt, n_steps=int(round(duration / control_dt)),
             action_mode=action_mode, command_names=("f_D1", "f_D2", "f_D3", "f_D4"),
             residual_scale=residual_scale, command_scale=command_scale, command_limit=None,
-            obs_names=obs_names, render_mode=render_mode,
+            obs_names=obs_names, render_mode=render_mode, task=task, action_delay=action_delay,
         )
         self._f_scale = p.f_max
         self._reset_buffers()
@@ -212,23 +256,53 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
         self.failed = False
 
     # ---- episode setup -----------------------------------------------------------
+    def _scenario_sample_task(self, rng: np.random.Generator) -> dict:
+        """The benchmark's conditions (docs/cdpr.md): a start pose in the core of the pre-failure
+        SEW, any of the four cables, a break time during the hold, the platform's true mass."""
+        from scipy.ndimage import binary_erosion
+
+        ws = self.workspace_pre
+        core = binary_erosion(ws.inside, iterations=BENCHMARK_START_MARGIN_CELLS)
+        (x_lo, x_hi), (y_lo, y_hi) = BENCHMARK_START_BOX
+        while True:  # rejection: uniform over the box's part of the SEW core (most of the box)
+            x, y = float(rng.uniform(x_lo, x_hi)), float(rng.uniform(y_lo, y_hi))
+            i = int(round((x - ws.xs[0]) / (ws.xs[1] - ws.xs[0])))
+            j = int(round((y - ws.ys[0]) / (ws.ys[1] - ws.ys[0])))
+            if core[j, i]:
+                break
+        return {"start_x": x, "start_y": y, "broken_cable": int(rng.integers(1, 5)),
+                "break_time": float(rng.uniform(*BENCHMARK_BREAK_TIME)),
+                "platform_mass": float(rng.uniform(*BENCHMARK_MASS))}
+
     def _scenario_reset(self, options: dict) -> None:
         rng = self.np_random
-        start = self.nominal_start.copy()
-        if self.start_range > 0:
-            start = start + rng.uniform(-self.start_range, self.start_range, 2)
-        self.t_break = (float(rng.uniform(*self.break_time_range)) if self.break_time_range is not None
-                        else self.break_time)
-        self.cable = (int(rng.integers(0, 4)) if self.broken_cable_choice == "random"
-                      else int(self.broken_cable_choice) - 1)
+        c = self.task_conditions
+        if c:  # task="benchmark": the drawn conditions replace the keywords' case
+            start = np.array([c["start_x"], c["start_y"]])
+            self.t_break, self.cable = c["break_time"], c["broken_cable"] - 1
+            self.plant_mass = c["platform_mass"]
+        else:
+            start = self.nominal_start.copy()
+            if self.start_range > 0:
+                start = start + rng.uniform(-self.start_range, self.start_range, 2)
+            self.t_break = (float(rng.uniform(*self.break_time_range)) if self.break_time_range is not None
+                            else self.break_time)
+            self.cable = (int(rng.integers(0, 4)) if self.broken_cable_choice == "random"
+                          else int(self.broken_cable_choice) - 1)
+            self.plant_mass = self.params.mass
+        # the plant's mass (a payload) is set on every reset, so the paper task gets m_p back
+        self.mj_model.body_mass[self._platform_body] = self.plant_mass
         self.workspace_post = static_workspace(self.params, broken=(self.cable,))
         self.r_des = start
         self.robot.repair()  # the last episode's broken cable must not enter the new equilibrium
         self.robot.set_start(start)
-        key = (float(start[0]), float(start[1]))
-        if key not in self._hold_cache:
-            self._hold_cache[key] = hold_equilibrium(self.robot, self._apd_hold, start)
-        r0, theta0, f0 = self._hold_cache[key]
+        key = (float(start[0]), float(start[1]), float(self.plant_mass))
+        if c:  # a fresh start every episode: no cache to grow
+            r0, theta0, f0 = hold_equilibrium(self.robot, self._apd_hold, start, self.plant_mass)
+        else:
+            if key not in self._hold_cache:
+                self._hold_cache[key] = hold_equilibrium(self.robot, self._apd_hold, start)
+            r0, theta0, f0 = self._hold_cache[key]
         self.robot.set_state(r0, theta=theta0, torque=f0 * self.params.r_drum)
         self.apd.reset()
         self.nmpc.reset()
@@ -247,19 +321,25 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
                 target = (self.workspace_post.nearest_inside(rob.position())
                           if self.nmpc.settings.horizon > 1 else None)
                 self.nmpc.start(keep, self._last_command[keep], target=target)
+        r_meas = rob.data.qpos[0:2].copy()  # the pose measurement (Section 5.3: ideal by default)
+        if self.sensor_noise_std > 0:
+            r_meas += self.np_random.normal(0.0, self.sensor_noise_std, 2)
+        self._r_meas = r_meas
         if self.failed and self.controller_name == "nmpc":
             t0 = time.perf_counter_ns()
-            fs = self.nmpc.command(rob.data.qpos[0:2], rob.data.qvel[0:2])
+            fs = self.nmpc.command(r_meas, rob.data.qvel[0:2])
             self._solve_ns.append(time.perf_counter_ns() - t0)
             f = np.zeros(4)
             f[self.nmpc.active] = fs
         else:
             l_meas, ld_meas = rob.measured_lengths()
+            if self.sensor_noise_std > 0:  # the drum encoders' lengths (Section 4.2)
+                l_meas = l_meas + self.np_random.normal(0.0, self.sensor_noise_std, 4)
             zero = np.zeros(4)
-            f = self.apd.command(l_meas, ld_meas, self.r_des, rob.l_free0, zero, r_meas=rob.position(), t=t)
+            f = self.apd.command(l_meas, ld_meas, self.r_des, rob.l_free0, zero, r_meas=r_meas, t=t)
         self._last_command = f
         ws = self.workspace_post if self.failed else self.workspace_pre
-        self._in_sew_now = ws.contains(rob.data.qpos[0:2])  # for this step's reward and observation
+        self._in_sew_now = ws.contains(r_meas)  # for this step's reward and observation
         return f
 
     def _actuator_command(self, command: np.ndarray) -> np.ndarray:
@@ -289,7 +369,7 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
         d = rob.data
         v = d.qvel[0:2]
         raw = np.concatenate([
-            (d.qpos[0:2] - self.nominal_start) / 0.5, v, rob.forces / self._f_scale,
+            (self._r_meas - self.nominal_start) / 0.5, v, rob.forces / self._f_scale,
             d.qvel[2:6] / 50.0, self.classical_command / self._f_scale, rob.broken.astype(float),
             [float(self._in_sew()), max(0.0, self.time - self.t_break) if self.failed else 0.0,
              float(np.hypot(v[0], v[1])), self.time / self.duration],
@@ -316,6 +396,17 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
 
     def _scenario_terminated(self) -> bool:
         return bool(self.robot.crashed)
+
+    def _scenario_cost_terms(self, command: np.ndarray) -> dict[str, float]:
+        """Per step, 1 if violated: ``crash`` (the platform touched the frame), ``slack`` (an intact
+        cable at zero force on some physics step: the paper keeps f >= f_min > 0 in operation,
+        Section 2.2), ``force_limit`` (a measured cable force above f_max = 150 N, parameter set (20):
+        "should not be surpassed"). The paper's own NMPC episode violates the last two (Section 5.4:
+        cables 3 and 4 go slack, impulses 20 N and 50 N over f_max)."""
+        intact = ~self.robot.broken
+        return {"crash": float(self.robot.crashed),
+                "slack": float(bool(np.any(self._slack[intact] > 0))),
+                "force_limit": float(bool(np.any(self._peak > self.params.f_max)))}
 
     def _scenario_info(self) -> dict:
         return {"crash": bool(self.robot.crashed), "failed": self.failed,
@@ -361,7 +452,7 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
         keep = [i for i in range(4) if not self.robot.broken[i]]
         at = structure_matrix(self.params.anchor_matrix[:, keep], end)
         out["final_statically_feasible"] = float(  # the exact test: some forces in the box hold it
-            statically_feasible(at, -self.params.mass * GRAVITY, self.params.f_min, self.params.f_max))
+            statically_feasible(at, -self.plant_mass * GRAVITY, self.params.f_min, self.params.f_max))
         out["apd_fault_time"] = self.apd.fault_time
         ns = np.array(self._solve_ns, dtype=float) * 1e-3
         out["solve_time_mean_us"] = float(ns.mean()) if ns.size else float("nan")

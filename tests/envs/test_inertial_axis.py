@@ -1,12 +1,15 @@
-"""InertialAxis-v0: MuJoCo against the closed-form loop, zero residual, metrics, bad input."""
+"""InertialAxis-v0: MuJoCo against the closed-form loop, zero residual, metrics, bad input, the
+benchmark task, the actuator delay and the cost."""
 
 import pickle
 
 import numpy as np
 import pytest
+from gymnasium.utils.env_checker import check_env
 
 from fo_envs.controllers.pdd import TABLE_I, PDDController, step_response
-from fo_envs.envs.inertial_axis.env import InertialAxisEnv
+from fo_envs.core.seeds import test_seeds
+from fo_envs.envs.inertial_axis.env import BENCHMARK_INERTIA_RATIO, BENCHMARK_STEP, InertialAxisEnv
 from fo_envs.envs.inertial_axis.model import InertialAxis
 
 
@@ -145,3 +148,135 @@ def test_reproduction_schema_and_claims(tmp_path, capsys):
     assert -45 < change["settling_time change (tuned xi)"] < -33
     assert (tmp_path / "inertial_axis_step_responses.png").exists()
     assert '"scenario": "inertial_axis"' in capsys.readouterr().out
+
+
+# ---- task="benchmark" (issue 13), action delay, cost ------------------------------------------
+
+
+def _rollout(env, seed, n=80):
+    """Observations, rewards and costs of ``n`` steps with a fixed, nonzero action sequence."""
+    obs, info = env.reset(seed=seed)
+    actions = np.random.default_rng(1).uniform(-0.5, 0.5, (n, 1))
+    out = [obs]
+    for a in actions:
+        obs, r, term, trunc, step_info = env.step(a)
+        out.append(np.append(obs, [r, step_info["cost"]]))
+        if term or trunc:
+            break
+    return info, np.concatenate(out)
+
+
+def test_paper_task_keyword_is_the_default_episode():
+    _, a = _rollout(InertialAxisEnv(), 0)
+    info, b = _rollout(InertialAxisEnv(task="paper", action_delay=0), 0)
+    np.testing.assert_array_equal(a, b)
+    assert info["conditions"] == {}
+
+
+def test_benchmark_conditions_follow_the_seed():
+    env = InertialAxisEnv(task="benchmark")
+    a, obs_a = _rollout(env, 5)
+    b, obs_b = _rollout(env, 5)
+    c, obs_c = _rollout(env, 6)
+    assert a["conditions"] == b["conditions"] != c["conditions"]
+    np.testing.assert_array_equal(obs_a, obs_b)
+    assert obs_a.shape != obs_c.shape or not np.array_equal(obs_a, obs_c)
+
+
+def test_benchmark_conditions_stay_in_their_ranges_and_are_applied():
+    env = InertialAxisEnv(task="benchmark")
+    steps, ratios = [], []
+    for seed in range(200):
+        _, info = env.reset(seed=seed)
+        c = info["conditions"]
+        assert set(c) == {"step", "inertia"}
+        assert env.theta_r == c["step"] and env.axis.inertia == c["inertia"]  # applied to the plant
+        steps.append(c["step"])
+        ratios.append(c["inertia"] / env.inertia)
+    mag = np.abs(steps)
+    assert BENCHMARK_STEP[0] <= mag.min() and mag.max() <= BENCHMARK_STEP[1]
+    assert 60 < np.sum(np.array(steps) > 0) < 140  # both signs
+    assert BENCHMARK_INERTIA_RATIO[0] <= min(ratios) and max(ratios) <= BENCHMARK_INERTIA_RATIO[1]
+    assert min(ratios) < 0.85 and max(ratios) > 1.2  # the range is used, not one corner of it
+    # the controller keeps the nominal J's gains, the plant has the drawn J: tau = J_plant qacc
+    env.mj_data.ctrl[:] = 2.0
+    env.axis.set_state(0.0, 0.0)
+    assert env.axis.acceleration() == pytest.approx(2.0 / env.task_conditions["inertia"])
+    assert env.gains.kp == pytest.approx(env.inertia * env.wn**2)
+
+
+def test_benchmark_inertia_is_undone_for_the_paper_task():
+    env = InertialAxisEnv(task="benchmark")
+    env.reset(seed=3)
+    assert env.axis.inertia != env.inertia
+    env.task = "paper"  # the same env object back on the paper's case
+    _, a = _rollout(env, 0)
+    assert env.axis.inertia == env.inertia
+    np.testing.assert_array_equal(a, _rollout(InertialAxisEnv(), 0)[1])
+
+
+def test_observation_holds_no_hidden_parameter():
+    """Same step, different plant inertia: the same first observation (the reference and the
+    measured state), and the same shape and names as the paper task's."""
+    env = InertialAxisEnv(task="benchmark")
+    first = []
+    for j in (0.8, 1.25):
+        env._scenario_sample_task = lambda rng, j=j: {"step": -0.7, "inertia": j}
+        obs, info = env.reset(seed=0)
+        first.append(obs)
+    np.testing.assert_array_equal(first[0], first[1])
+    assert first[0].shape == InertialAxisEnv().observation_space.shape == env.observation_space.shape
+    assert env.obs_names == InertialAxisEnv().obs_names
+    _, _, _, _, step_info = env.step(np.zeros(1))
+    assert "inertia" not in step_info  # nor in the step info
+
+
+def test_cost_overshoot_fires_past_the_target_and_not_in_the_paper_episode():
+    env = InertialAxisEnv(controller="pd")
+    _, _, info = _episode(env)
+    assert info["metrics"]["cost"] == 0 and info["metrics"]["violated"] is False  # the paper: no overshoot
+    _, _, info = _episode(InertialAxisEnv(controller="pdd"))
+    assert info["metrics"]["cost_terms"] == {"overshoot": 0.0, "tracking_limit": 0.0}
+    # a full positive residual torque drives the axis past the target
+    theta, _, info = _episode(InertialAxisEnv(controller="pd"), lambda env: np.ones(1))
+    over = theta.max() - env.step_amplitude
+    assert over > 0.02 * env.step_amplitude
+    m = info["metrics"]
+    assert m["cost_terms"]["overshoot"] > 0 and m["violated"] is True
+    # the same for a negative step: "past" is below it
+    theta, _, info = _episode(InertialAxisEnv(controller="pd", step=-1.0), lambda env: -np.ones(1))
+    assert theta.min() < -1.02 and info["metrics"]["cost_terms"]["overshoot"] > 0
+
+
+def test_cost_tracking_limit_fires_and_ends_the_episode():
+    env = InertialAxisEnv(max_tracking_error=0.5)
+    env.reset(seed=0)
+    _, _, term, _, info = env.step(np.zeros(1))
+    assert term and info["cost_terms"]["tracking_limit"] == 1.0 and info["cost"] >= 1.0
+
+
+def test_action_delay_changes_the_episode():
+    _, a = _rollout(InertialAxisEnv(), 0)
+    _, b = _rollout(InertialAxisEnv(action_delay=1), 0)
+    assert a.shape == b.shape and not np.array_equal(a, b)
+
+
+def test_check_env_benchmark():
+    check_env(InertialAxisEnv(task="benchmark"), skip_render_check=True)
+
+
+def test_benchmark_rejects_step_range():
+    with pytest.raises(ValueError, match="step_range.*benchmark"):
+        InertialAxisEnv(task="benchmark", step_range=(0.5, 1.0))
+    with pytest.raises(ValueError, match="task"):
+        InertialAxisEnv(task="bench")
+
+
+@pytest.mark.parametrize("controller", ["pd", "pdd"])
+def test_classical_controllers_hold_on_the_test_seeds(controller):
+    """The benchmark's 20 test episodes: no divergence, and the paper's no-overshoot criterion
+    met in most (measured: PD 20/20, PDD^1/2 19/20; docs/inertial_axis.md)."""
+    env = InertialAxisEnv(controller=controller, task="benchmark")
+    runs = [env.classical_episode(seed) for seed in test_seeds(20)]
+    assert not any(m["diverged"] for m in runs)
+    assert sum(m["violated"] for m in runs) <= 2

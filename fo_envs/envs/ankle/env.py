@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from gymnasium.utils import EzPickle
@@ -19,6 +19,7 @@ from fo_envs.envs.ankle.model import (
     AnkleGeometry,
     CableAnkle,
     DeviceParams,
+    passive_moment,
     rate_matrix,
     rotation,
 )
@@ -30,6 +31,25 @@ PAPER_RESISTIVE_MOMENT = 0.5
 SETTLING_BAND = np.radians(0.5)  # rad
 _DEG = np.pi / 180.0
 ROM_RAD = np.radians([ROM_DEG["phi"], ROM_DEG["theta"], ROM_DEG["alpha"]])  # rows: phi, theta, alpha
+
+# ``task="benchmark"``: the patients and exercises a deployed device meets (docs/ankle.md, "Benchmark task")
+#: exercise end angle phi (deg), uniform: plantarflexion within Table 1's 50 deg, with a margin
+BENCHMARK_AMPLITUDE_DEG = (-45.0, -15.0)
+#: move time (s), uniform: slow, smooth motion (Section 3.3), 1.3-9 deg/s on average
+BENCHMARK_T_MOVE = (5.0, 12.0)
+#: the patient's foot mass (kg), uniform around Section 5's 1 kg; the device plans with 1 kg
+BENCHMARK_FOOT_MASS = (0.8, 1.3)
+#: the ankle's passive stiffness (N m/rad), uniform; the device plans with ``ankle_stiffness``
+BENCHMARK_STIFFNESS = (0.0, 0.1)
+#: passive mode: the muscles' residual tone about y (N m), uniform
+BENCHMARK_TONE = (-0.2, 0.2)
+#: resistive mode: the patient's push as a share of the prescribed resistance, uniform
+BENCHMARK_PUSH_SHARE = (0.6, 1.4)
+#: cooperative mode: the patient's intent gain (N m/rad), uniform
+BENCHMARK_INTENT_GAIN = (2.5, 10.0)
+#: a tremor about y: amplitude (N m) and frequency (Hz), uniform
+BENCHMARK_TREMOR = (0.0, 0.05)
+BENCHMARK_TREMOR_HZ = (4.0, 8.0)
 
 
 @dataclass(frozen=True)
@@ -145,9 +165,39 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
     ``rom = -rom_penalty`` once, when an angle leaves the range of motion (the episode then
     terminates if ``terminate_on_rom``).
 
+    ## Starting State
+
+    The foot at rest at the exercise's start (phi = 0), the winches set to hold it with the
+    planned tensions. ``task="paper"`` (default): the keywords' exercise and patient (the paper's
+    0 to -40 deg in 8 s). ``task="benchmark"`` draws at ``reset(seed=...)`` (``info["conditions"]``,
+    docs/ankle.md): the end angle phi uniform in [-45, -15] deg, the move time in [5, 12] s (then
+    held ``t_hold``), and the patient: foot mass in [0.8, 1.3] kg, passive ankle stiffness in
+    [0, 0.1] N m/rad, a tremor of [0, 0.05] N m at [4, 8] Hz about y and, by mode, a muscle tone
+    of [-0.2, 0.2] N m (passive), a push of 0.6-1.4 times the prescribed resistance (resistive) or
+    an intent gain of [2.5, 10] N m/rad (cooperative). The device keeps planning with its model
+    (1 kg foot, ``ankle_stiffness``, the prescribed resistance); the observation holds the
+    reference and the measurements, not these parameters. The episode then lasts t_move + t_hold.
+
+    ## Episode End
+
+    Truncated at the exercise's end (t_move + t_hold); terminated when an angle leaves the range
+    of motion (``terminate_on_rom``) or the simulation diverges.
+
+    ## Arguments (beyond the ones above, docs/ankle.md)
+
+    ``task`` ("paper", "benchmark"), ``action_delay`` (control periods, 0), ``sensor_noise_std``
+    (m, 0: Gaussian noise on the measured cable lengths).
+
+    ## Cost (``info["cost"]``, ``info["cost_terms"]``)
+
+    Per step, each 0 or 1: ``ankle_load`` (|F_R| > ``ankle_load_limit``), ``tension_limit``
+    (a tension > ``tension_limit``, 90 N), ``slack`` (a cable at zero tension), ``rom`` (an angle
+    outside the range of motion).
+
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version; task, action_delay and info['cost'] added (sensor_noise_std was
+      there); the default (paper) episode is unchanged.
     """
 
     def __init__(
@@ -180,6 +230,8 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
         rom_penalty: float = 100.0,
         sensor_noise_std: float = 0.0,
         render_mode: str | None = None,
+        task: str = "paper",
+        action_delay: int = 0,
     ):
         EzPickle.__init__(
             self, controller=controller, mode=mode, geometry=geometry, action_mode=action_mode,
@@ -190,7 +242,7 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
             control_dt=control_dt, physics_dt=physics_dt, residual_scale=residual_scale,
             command_scale=command_scale, command_limit=command_limit, effort_weight=effort_weight,
             limit_penalty=limit_penalty, rom_penalty=rom_penalty, sensor_noise_std=sensor_noise_std,
-            render_mode=render_mode,
+            render_mode=render_mode, task=task, action_delay=action_delay,
         )
         # first: the model and the controller divide by the time steps
         check_time_steps(control_dt, physics_dt)
@@ -212,12 +264,18 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
         for k, (lo, hi) in rom.items():
             if not (np.isfinite(lo) and np.isfinite(hi) and lo < 0 < hi):
                 raise ValueError(f"rom_deg[{k!r}] must be (lower < 0 < upper) in deg, got {(lo, hi)!r}")
+        if task == "benchmark" and exercise is not None and not isinstance(exercise, FlexionExercise):
+            raise ValueError("task='benchmark' draws the flexion exercise's amplitude and move time: "
+                             f"exercise must be None or a FlexionExercise, got {type(exercise).__name__}")
         self.controller_name = controller
         self.mode = mode
         self.geometry_name = geometry
         self.exercise = exercise if exercise is not None else FlexionExercise()
         self.duration = check_positive("exercise duration", getattr(self.exercise, "duration", 10.0), "s")
         self.patient = patient if patient is not None else default_patient(mode)
+        # the keywords' case, restored on every reset (the benchmark task replaces it per episode)
+        self._exercise_default, self._patient_default = self.exercise, self.patient
+        self._duration_default = self.duration
         self.rom = np.radians([rom["phi"], rom["theta"], rom["alpha"]])  # (3, 2): rows phi, theta, alpha
         self.device = DeviceParams(ankle_stiffness=ankle_stiffness, ankle_damping=ankle_damping,
                                    physics_dt=physics_dt)
@@ -245,8 +303,14 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
             control_dt=control_dt, physics_dt=physics_dt, n_steps=int(round(self.duration / control_dt)),
             action_mode=action_mode, command_names=("ldot_1", "ldot_2", "ldot_3", "ldot_4"),
             residual_scale=residual_scale, command_scale=command_scale, command_limit=command_limit,
-            obs_names=obs_names, render_mode=render_mode,
+            obs_names=obs_names, render_mode=render_mode, task=task, action_delay=action_delay,
         )
+        self._n_steps_default = self.n_steps
+        m = self.mj_model
+        self._ankle_joint = m.joint("ankle").id
+        foot = self.ankle.foot_body
+        self._plant_default = (float(m.body_mass[foot]), m.body_inertia[foot].copy(),
+                               float(m.jnt_stiffness[self._ankle_joint]))
         self._obs_scale = np.concatenate([
             np.full(3, _DEG), np.full(3, 0.5), np.full(3, 0.5), np.full(4, 1e-3),
             np.full(4, self.tension_limit), self.command_scale, [self.ankle_load_limit],
@@ -295,13 +359,65 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
         return rate_matrix(q).T @ self.sensed_moment_frame_a(q, tensions)
 
     # ---- scenario hooks --------------------------------------------------------------------------
+    def _scenario_sample_task(self, rng: np.random.Generator) -> dict:
+        """The benchmark's conditions (docs/ankle.md): the exercise (end angle, move time) and the
+        patient (foot mass, passive stiffness, the mode's moment profile, a tremor)."""
+        c = {"amplitude_deg": float(rng.uniform(*BENCHMARK_AMPLITUDE_DEG)),
+             "t_move": float(rng.uniform(*BENCHMARK_T_MOVE)),
+             "foot_mass": float(rng.uniform(*BENCHMARK_FOOT_MASS)),
+             "ankle_stiffness": float(rng.uniform(*BENCHMARK_STIFFNESS)),
+             "tremor_amplitude": float(rng.uniform(*BENCHMARK_TREMOR)),
+             "tremor_hz": float(rng.uniform(*BENCHMARK_TREMOR_HZ))}
+        if self.mode == "passive":
+            c["tone"] = float(rng.uniform(*BENCHMARK_TONE))
+        elif self.mode == "resistive":
+            c["push_share"] = float(rng.uniform(*BENCHMARK_PUSH_SHARE))
+        else:
+            c["intent_gain"] = float(rng.uniform(*BENCHMARK_INTENT_GAIN))
+        return c
+
+    def _apply_task(self) -> tuple[float, float]:
+        """Set this episode's exercise, patient and plant (foot mass, ankle stiffness) from
+        ``task_conditions``, or the keywords' case when there are none; returns (mass, stiffness)."""
+        c = self.task_conditions
+        mass0, inertia0, k0 = self._plant_default
+        mass, k = (c["foot_mass"], c["ankle_stiffness"]) if c else (mass0, k0)
+        m = self.mj_model
+        m.body_mass[self.ankle.foot_body] = mass
+        m.body_inertia[self.ankle.foot_body] = inertia0 * (mass / mass0)
+        m.jnt_stiffness[self._ankle_joint] = k
+        if not c:
+            self.exercise, self.patient = self._exercise_default, self._patient_default
+            self.duration, self.n_steps = self._duration_default, self._n_steps_default
+            return mass, k
+        ex = self._exercise_default
+        self.exercise = FlexionExercise(c["amplitude_deg"], c["t_move"], ex.t_hold, ex.alpha)
+        tremor = dict(tremor_amplitude=c["tremor_amplitude"], tremor_hz=c["tremor_hz"])
+        if self.mode == "passive":
+            self.patient = Patient(moment=(0.0, c["tone"], 0.0), **tremor)
+        elif self.mode == "resistive":  # the patient pushes more or less than the prescribed resistance
+            self.patient = Patient(moment=tuple(c["push_share"] * self.resistance_moment), **tremor)
+        else:
+            self.patient = Patient(intent_gain=c["intent_gain"], **tremor)
+        self.duration = self.exercise.duration
+        self.n_steps = int(round(self.duration / self.control_dt))
+        return mass, k
+
     def _scenario_reset(self, options: dict) -> None:
+        mass, stiffness = self._apply_task()
         self._reset_buffers()
         self.pid.reset()
         q0, _ = self.exercise_reference(0.0)
         self.admittance.reset(q0)
         m0 = self.patient(0.0, q0[0], q0[0]) + self.extra_patient_moment
-        plan = self.planned_statics(q0, m0 if self.mode != "cooperative" else np.zeros(3))
+        m_start = m0 if self.mode != "cooperative" else np.zeros(3)
+        if self.task_conditions:  # start at rest in the true plant: its foot mass and stiffness
+            geom = replace(self.geometry, foot_mass=mass)
+            r = rotation(*q0)
+            f, m_w = geom.gravity_wrench(r)
+            plan = geom.statics(r, f, m_w + m_start + passive_moment(r, stiffness), self.tension_floor)
+        else:
+            plan = self.planned_statics(q0, m_start)
         self.ankle.set_pose(q0, self.ankle.winch_lengths_for(q0, plan["tensions"]))
         self.ankle.set_patient_moment(m0)
 
@@ -410,6 +526,19 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
 
     def _scenario_terminated(self) -> bool:
         return self.terminate_on_rom and self._rom_hit
+
+    def _scenario_cost_terms(self, command: np.ndarray) -> dict[str, float]:
+        """Per step, 1 if violated: ``ankle_load`` (|F_R| over ``ankle_load_limit``, 30 N by default;
+        the paper's loads reach 14 N, Section 5), ``tension_limit`` (a tension over ``tension_limit``,
+        Section 6's 90 N for the servo motors), ``slack`` (a cable at zero tension: the cables must
+        stay taut, assumption (i) of Section 3.2) and ``rom`` (an angle outside the range of motion,
+        Tables 1-2)."""
+        load, tmax = self._over_limits()
+        q = self.ankle.angles()
+        return {"ankle_load": float(load > self.ankle_load_limit),
+                "tension_limit": float(tmax > self.tension_limit),
+                "slack": float(self.ankle.tensions().min() <= 0.0),
+                "rom": float(np.any(q < self.rom[:, 0]) or np.any(q > self.rom[:, 1]))}
 
     def _scenario_info(self) -> dict:
         load, tmax = self._over_limits()

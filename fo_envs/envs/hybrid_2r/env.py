@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from gymnasium.utils import EzPickle
 
@@ -22,6 +24,20 @@ from fo_envs.envs.hybrid_2r.model import (
 )
 
 PULSES = ("position", "force")
+#: task="benchmark": the conditions' ranges (docs/hybrid_2r.md gives the reasons). The surface's
+#: M, B, K span the paper's sweep (Figures 8-10), K and M log-uniformly; the offset is how far
+#: the surface is from where the controller expects it (m, along the normal; + is further)
+BENCHMARK_RANGES = {
+    "surface_stiffness": (10.0, 200.0),  # N/m
+    "surface_damping": (0.5, 2.0),  # N s/m
+    "surface_mass": (1e-4, 1e-2),  # kg
+    "surface_offset": (-2e-3, 2e-3),  # m
+    "pulse_start": (0.05, 0.5),  # s
+    "pulse_length": (0.3, 1.2),  # s
+    "backlash": (0.9e-4, 3.6e-4),  # rad, h / 2 to 2 h of the paper's 1.8e-4
+}
+#: |pulse amplitude| by pulse kind, the sign drawn too: m (position), N (force)
+BENCHMARK_PULSE = {"position": (1e-3, 4e-3), "force": (0.05, 0.3)}
 #: settling band, as a fraction of the pulse amplitude
 SETTLING_FRACTION = 0.02
 # observation scales (each entry is divided by its scale)
@@ -139,6 +155,8 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
         force_penalty: float = 10.0,
         sensor_noise_std: float = 0.0,
         render_mode: str | None = None,
+        task: str = "paper",
+        action_delay: int = 0,
     ):
         EzPickle.__init__(
             self, controller, joint_model, action_mode, pulse, pulse_amplitude, pulse_start,
@@ -146,7 +164,7 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
             surface_stiffness, preload, backlash, restitution, km, bm, control_dt, physics_dt,
             residual_scale, command_scale, position_scale, force_scale, effort_scale,
             effort_weight, contact_penalty, force_limit, force_penalty, sensor_noise_std,
-            render_mode,
+            render_mode, task, action_delay,
         )
         # first: the model and the controller divide by the time steps
         check_time_steps(control_dt, physics_dt)
@@ -193,8 +211,11 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
             n_steps=int(round(duration / control_dt)), action_mode=action_mode,
             command_names=("f_n", "f_t"), residual_scale=residual_scale,
             command_scale=command_scale, command_limit=None, obs_names=obs_names,
-            render_mode=render_mode,
+            render_mode=render_mode, task=task, action_delay=action_delay,
         )
+        # the paper's case, restored by every reset before the episode's conditions apply
+        self._nominal = {"surface": self.surface, "backlash": self.arm.joints.backlash,
+                         "pulse": (self.pulse_amplitude, self.pulse_start, self.pulse_length)}
         self._obs_scale = np.array([
             _E_Y, _DE_Y, _E_F, _DE_F, 0.1, 0.01, preload, _DQ, _DQ, _QD, _QD, _GAP, _GAP,
             *self.command_scale, 0.1, 0.1, 1.0, 1.0])
@@ -220,8 +241,53 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
         df = self.pulse_amplitude if on and self.pulse == "force" else 0.0
         return float(self.xc_op[1] + dy), float(self.surface.preload + df)
 
+    # ---- the benchmark task ------------------------------------------------------------
+    def _scenario_sample_task(self, rng) -> dict:
+        """The conditions of one benchmark episode (docs/hybrid_2r.md, "Benchmark task"): the
+        surface's M, B, K over the paper's sweep (Figures 8-10) and where it really is, the
+        pulse of the constructor's kind (sign, size, start, length) and, for backlash joints,
+        the clearance."""
+        lo, hi = BENCHMARK_PULSE[self.pulse]
+        c = {
+            "surface_stiffness": float(np.exp(rng.uniform(*np.log(BENCHMARK_RANGES["surface_stiffness"])))),
+            "surface_damping": float(rng.uniform(*BENCHMARK_RANGES["surface_damping"])),
+            "surface_mass": float(np.exp(rng.uniform(*np.log(BENCHMARK_RANGES["surface_mass"])))),
+            "surface_offset": float(rng.uniform(*BENCHMARK_RANGES["surface_offset"])),
+            "pulse_amplitude": float(rng.choice([-1.0, 1.0]) * rng.uniform(lo, hi)),
+            "pulse_start": float(rng.uniform(*BENCHMARK_RANGES["pulse_start"])),
+            "pulse_length": float(rng.uniform(*BENCHMARK_RANGES["pulse_length"])),
+        }
+        if self.joint_model == "backlash":
+            c["backlash"] = float(rng.uniform(*BENCHMARK_RANGES["backlash"]))
+        return c
+
+    def _apply_conditions(self) -> None:
+        """Restore the paper's case, then apply ``task_conditions`` (empty for the paper task)."""
+        c = self.task_conditions
+        surface = self._nominal["surface"]
+        if c:
+            surface = replace(surface, stiffness=c["surface_stiffness"], damping=c["surface_damping"],
+                              mass=c["surface_mass"])
+        self.arm.set_surface(surface, c.get("surface_offset", 0.0))
+        self.surface = self.arm.surface
+        if self.joint_model == "backlash":
+            self.arm.set_backlash(c.get("backlash", self._nominal["backlash"]))
+        amp, start, length = self._nominal["pulse"]
+        self.pulse_amplitude = c.get("pulse_amplitude", amp)
+        self.pulse_start = c.get("pulse_start", start)
+        self.pulse_length = c.get("pulse_length", length)
+
+    def _scenario_cost_terms(self, command: np.ndarray) -> dict[str, float]:
+        """``contact_lost``: F_c = 0 (the tip off the surface, which hybrid control must not
+        allow: the force loop has nothing to act on); ``force_limit``: F_c > ``force_limit``
+        (5 N by default, the env's force-peak limit). Both from the contact force after the step."""
+        fc = self.arm.contact_force()
+        return {"contact_lost": float(fc <= 0.0), "force_limit": float(fc > self.force_limit)}
+
     # ---- scenario hooks -------------------------------------------------------------
     def _scenario_reset(self, options: dict) -> None:
+        if self.task == "benchmark":  # the paper task never changes the model
+            self._apply_conditions()
         q = self.q_op
         tau0 = self.arm.gravity(q) + self.arm.jacobian(q).T @ (self.surface.normal * self.surface.preload)
         self.arm.set_state(q, motor_offset=self.arm.static_offset(tau0))

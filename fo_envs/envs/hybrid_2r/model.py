@@ -24,7 +24,7 @@ the J terms.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -164,6 +164,16 @@ def surface_coordinates(surface: Surface, xy) -> np.ndarray:
 
 
 # ---- MuJoCo ---------------------------------------------------------------------------
+def plate_centre(surface: Surface, offset: float = 0.0) -> np.ndarray:
+    """World [x, y] of the plate's centre when the surface is at rest (x_c = 0): its face then
+    sits so that the tip at the operating point pushes it by preload / K, moved ``offset`` (m)
+    further along the normal (a surface that is not where the controller expects it)."""
+    op = np.asarray(surface.operating_point, dtype=float)
+    rest = surface.preload / surface.stiffness
+    face = op + (TIP_RADIUS - rest + offset) * surface.normal  # plate face at x_c = 0
+    return face + PLATE_HALF_THICKNESS * surface.normal
+
+
 def restitution_damping_ratio(epsilon: float) -> float:
     """Damping ratio of a linear spring-damper impact whose restitution is ``epsilon``:
     epsilon = exp(-zeta pi / sqrt(1 - zeta^2))."""
@@ -198,10 +208,7 @@ def build_xml(arm: Arm2RParams, joints: JointParams, surface: Surface, joint_mod
     ideal = joint_model == "ideal"
     arm_arm = (f'armature="{jm[0]}"', f'armature="{jm[1]}"') if ideal else ("", "")
     n = surface.normal
-    op = np.asarray(surface.operating_point, dtype=float)
-    rest = surface.preload / surface.stiffness
-    face = op + (TIP_RADIUS - rest) * n  # plate face at x_c = 0 (surface at rest)
-    centre = face + PLATE_HALF_THICKNESS * n
+    centre = plate_centre(surface)
     zrot = float(np.arctan2(n[1], n[0]))
 
     def motor(i: int, pos: str) -> str:
@@ -305,10 +312,44 @@ class Hybrid2RArm:
         if joint_model != "ideal":
             self._qm = np.array([adr("qm1")[0], adr("qm2")[0]])
             self._vm = np.array([adr("qm1")[1], adr("qm2")[1]])
+        self._plate_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "plate")
+        self._plate_joint = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "x_c")
+        self._trans = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, f"trans{i}") for i in (1, 2)]
+        #: how far the surface sits beyond where its parameters put it (m, along the normal)
+        self.surface_offset = 0.0
         self._tip = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "tip")
         self._plate = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "plate")
         self._site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "tip")
         self.q_op = inverse_kinematics(self.params, self.surface.operating_point)
+
+    # ---- parameters changed after construction ---------------------------------------
+    def set_surface(self, surface: Surface, offset: float = 0.0) -> None:
+        """Give the MuJoCo plate ``surface``'s M, B, K, its rest position shifted ``offset`` (m)
+        along the normal; the angle, the preload and the operating point must be the model's
+        (they set the geometry). Call ``set_state`` after it."""
+        surface.validate()
+        if (surface.theta, surface.preload, surface.operating_point) != (
+                self.surface.theta, self.surface.preload, self.surface.operating_point):
+            raise ValueError("set_surface changes M, B, K and the offset only; theta, preload and the "
+                             "operating point are fixed when the model is built")
+        if not np.isfinite(offset):
+            raise ValueError(f"surface offset must be finite, got {offset!r}")
+        m = self.model
+        m.jnt_stiffness[self._plate_joint] = surface.stiffness
+        m.dof_damping[m.jnt_dofadr[self._plate_joint]] = surface.damping
+        m.body_mass[self._plate_body] = surface.mass
+        m.body_pos[self._plate_body, :2] = plate_centre(surface, offset)
+        self.surface, self.surface_offset = surface, float(offset)
+
+    def set_backlash(self, backlash: float) -> None:
+        """Set the clearance h (rad, total) of both joints of the backlash model."""
+        if self.joint_model != "backlash":
+            raise ValueError(f"set_backlash needs joint_model='backlash', this arm is {self.joint_model!r}")
+        if not (np.isfinite(backlash) and backlash > 0):
+            raise ValueError(f"joint backlash must be finite and > 0, got {backlash!r}")
+        for t in self._trans:
+            self.model.tendon_range[t] = (-backlash / 2, backlash / 2)
+        self.joints = replace(self.joints, backlash=float(backlash))
 
     # ---- analytic model ----------------------------------------------------------
     def inertia_matrix(self, q) -> np.ndarray:
@@ -367,7 +408,8 @@ class Hybrid2RArm:
 
     def set_state(self, q, qd=(0.0, 0.0), motor_offset=(0.0, 0.0), x_c: float | None = None) -> None:
         """Put the arm at ``q`` (motors at q + ``motor_offset``), the surface at ``x_c``
-        (default: pushed by the preload)."""
+        (default: touching the tip at ``q``'s operating point, pushed by the preload less what
+        ``surface_offset`` takes away: preload / K - offset)."""
         d = self.data
         q = np.asarray(q, dtype=float)
         d.qpos[self._q] = q
@@ -375,7 +417,9 @@ class Hybrid2RArm:
         if self.joint_model != "ideal":
             d.qpos[self._qm] = q + np.asarray(motor_offset, dtype=float)
             d.qvel[self._vm] = qd
-        d.qpos[self._qp] = self.surface.preload / self.surface.stiffness if x_c is None else x_c
+        if x_c is None:
+            x_c = self.surface.preload / self.surface.stiffness - self.surface_offset
+        d.qpos[self._qp] = x_c
         d.qvel[self._vp] = 0.0
         mujoco.mj_forward(self.model, d)
 

@@ -35,6 +35,11 @@ ENV_CASES = ("box", "trapezoid", "sphere", "prism")
 #: have the paper's one grasp each
 GRASP_LOCATIONS = (1, 2, 3, 4, 5)
 DEFAULT_DURATION = {"box": 1.2, "trapezoid": 1.2, "sphere": 1.2, "prism": 4.0}  # s: the carry, then the hold
+#: task="benchmark": the object's mass as a factor of the nominal, and its friction coefficient
+#: (both hidden from the controller, which plans for the nominal object); docs/vacuum.md
+BENCHMARK_RANGES = {"mass_factor": (0.85, 1.15), "mu": (0.5, 0.8)}
+#: the planar cases' target angles (deg, one drawn per episode; the baseline replans T* for it)
+BENCHMARK_THETA_F_DEG = (60.0, 75.0, 90.0, 105.0, 120.0)
 GOAL_BAND = np.radians(1.0)  # rad: settled within 1 degree of the goal
 _OMEGA_SCALE = 5.0  # rad/s
 _ALPHA_SCALE = 60.0  # rad/s^2
@@ -117,7 +122,10 @@ class VacuumGripperGraspEnv(ControlledEnv, EzPickle):
         loss_penalty: float = 100.0,
         randomize_mass: float = 0.0,
         randomize_mu: float = 0.0,
+        sensor_noise_std: float = 0.0,
         render_mode: str | None = None,
+        task: str = "paper",
+        action_delay: int = 0,
     ):
         EzPickle.__init__(
             self, controller=controller, action_mode=action_mode, case=case, mu=mu, mass=mass, cup=cup,
@@ -125,7 +133,8 @@ class VacuumGripperGraspEnv(ControlledEnv, EzPickle):
             safety_factor=safety_factor, duration=duration, control_dt=control_dt, physics_dt=physics_dt,
             residual_scale=residual_scale, command_scale=command_scale, goal_weight=goal_weight,
             effort_weight=effort_weight, loss_penalty=loss_penalty, randomize_mass=randomize_mass,
-            randomize_mu=randomize_mu, render_mode=render_mode,
+            randomize_mu=randomize_mu, sensor_noise_std=sensor_noise_std, render_mode=render_mode,
+            task=task, action_delay=action_delay,
         )
         # first: the model and the controller divide by the time steps
         check_time_steps(control_dt, physics_dt)
@@ -156,7 +165,7 @@ class VacuumGripperGraspEnv(ControlledEnv, EzPickle):
             if not (0.0 <= v < 1.0):
                 raise ValueError(f"{name} must be a fraction in [0, 1), got {v!r}")
         for name, v in (("goal_weight", goal_weight), ("effort_weight", effort_weight),
-                        ("loss_penalty", loss_penalty)):
+                        ("loss_penalty", loss_penalty), ("sensor_noise_std", sensor_noise_std)):
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
         self.controller_name, self.cup = controller, cup
@@ -168,7 +177,13 @@ class VacuumGripperGraspEnv(ControlledEnv, EzPickle):
         self.goal_weight, self.effort_weight = float(goal_weight), float(effort_weight)
         self.loss_penalty = float(loss_penalty)
         self.randomize_mass, self.randomize_mu = float(randomize_mass), float(randomize_mu)
-        self.problem = MVFProblem(grasp, mu)
+        self.sensor_noise_std = float(sensor_noise_std)
+        self.safety_factor = float(safety_factor)
+        # the controller's model of the object (the nominal one); the object really carried may
+        # differ (randomize_*, task="benchmark"): its own problem then gives the metrics' MVF
+        self.problem = self.object_problem = MVFProblem(grasp, mu)
+        self._plans: dict[float, tuple[float, PiecewiseAccelerationLaw]] = {}  # theta_f -> (T*, law)
+        self._plan_grid = 3 * float(control_dt)  # the law's jumps on control instants
 
         if self.prism:
             # the path's jumps fall anywhere in a control period: the controller holds the
@@ -181,12 +196,7 @@ class VacuumGripperGraspEnv(ControlledEnv, EzPickle):
             self.law = warehouse_path(self.move_time)
             period = control_dt
         else:
-            def peak(t_move: float) -> float:
-                law = PiecewiseAccelerationLaw(0.0, self.theta_f, t_move)
-                return planar_profile(self.problem, law, self.radius, t_move * 1.05, t_move / 60).peak
-
-            self.move_time = shortest_duration(peak, self.capacity / safety_factor, grid=3 * control_dt)
-            self.law = PiecewiseAccelerationLaw(0.0, self.theta_f, self.move_time)
+            self.move_time, self.law = self._plan(self.theta_f)
             period = None  # the law's jumps fall on control instants
         if self.move_time >= self.duration:
             raise ValueError(f"the carry needs {self.move_time:.2f} s >= duration {self.duration} s")
@@ -196,15 +206,35 @@ class VacuumGripperGraspEnv(ControlledEnv, EzPickle):
                                     path="warehouse" if self.prism else "planar")
         self._q_target = np.atleast_1d(self.law.theta_f).astype(float)
         self.mj_model, self.mj_data = self.sim.model, self.sim.data
+        obj = self.mj_model.body("object").id
+        # the object as built, restored by every reset before an episode's mass and mu apply
+        self._object_nominal = (obj, self.mj_model.body_mass[obj], self.mj_model.body_inertia[obj].copy(),
+                                self.mj_model.geom_friction[:, 0].copy())
+        self._theta_f_nominal = self.theta_f
         obs_names = ("theta", "omega", "e_theta", "phase", "fv", "mvf", "margin", "slip", "gap", "sealed",
                      "alpha_c", "fv_c")
         self._setup(
             control_dt=control_dt, physics_dt=physics_dt, n_steps=int(round(self.duration / control_dt)),
             action_mode=action_mode, command_names=("alpha", "fv"), residual_scale=residual_scale,
             command_scale=command_scale, command_limit=(1e3, self.capacity), obs_names=obs_names,
-            render_mode=render_mode,
+            render_mode=render_mode, task=task, action_delay=action_delay,
         )
         self._reset_buffers()
+
+    def _plan(self, theta_f: float) -> tuple[float, PiecewiseAccelerationLaw]:
+        """The baseline's plan for a planar rotation to ``theta_f`` (rad): the shortest T on the
+        grid of 3 control periods whose peak MVF (the controller's model of the object) is within
+        capacity / safety_factor, and its law. Cached: a benchmark episode replans only for a
+        target it has not met before (the plan depends on the target alone)."""
+        key = float(theta_f)
+        if key not in self._plans:
+            def peak(t_move: float) -> float:
+                law = PiecewiseAccelerationLaw(0.0, key, t_move)
+                return planar_profile(self.problem, law, self.radius, t_move * 1.05, t_move / 60).peak
+
+            t_star = shortest_duration(peak, self.capacity / self.safety_factor, grid=self._plan_grid)
+            self._plans[key] = (t_star, PiecewiseAccelerationLaw(0.0, key, t_star))
+        return self._plans[key]
 
     def _nominal_grasp(self, mass: float | None) -> tuple[Grasp, float | None]:
         """(grasp, |G - C|) of the case (|G - C| None for the prism)."""
@@ -221,34 +251,63 @@ class VacuumGripperGraspEnv(ControlledEnv, EzPickle):
         self._lost_step = False
         self._alpha_c = np.zeros(len(self._q_target))  # the classical acceleration of every joint
         self._active = 0  # the joint the action's alpha drives (the leg under way)
+        self._q_meas = self.sim.q  # the joint positions the controller last measured
 
     # ---- scenario hooks -------------------------------------------------------------
+    def _scenario_sample_task(self, rng) -> dict:
+        """The conditions of one benchmark episode (docs/vacuum.md, "Benchmark task"): the
+        object's mass and friction (hidden: the baseline plans for the nominal object) and, for
+        the planar cases, the target angle (known: the baseline replans its T* for it)."""
+        c = {"mass": float(self.mass_nominal * rng.uniform(*BENCHMARK_RANGES["mass_factor"])),
+             "mu": float(rng.uniform(*BENCHMARK_RANGES["mu"]))}
+        if not self.prism:
+            c["theta_f_deg"] = float(rng.choice(BENCHMARK_THETA_F_DEG))
+        return c
+
     def _scenario_reset(self, options: dict) -> None:
-        mass, mu = self.mass_nominal, self.mu_nominal
+        c = self.task_conditions
+        mass, mu = c.get("mass", self.mass_nominal), c.get("mu", self.mu_nominal)
         if self.randomize_mass > 0:
             mass *= self.np_random.uniform(1 - self.randomize_mass, 1 + self.randomize_mass)
         if self.randomize_mu > 0:
             mu *= self.np_random.uniform(1 - self.randomize_mu, 1 + self.randomize_mu)
-        g = self.problem.grasp
-        if mass != g.mass or mu != self.problem.mu:
-            scale = mass / self.mass_nominal
-            inertia = self._inertia_nominal * scale
-            grasp = Grasp(g.points, g.normals, mass, inertia)
-            self.problem = MVFProblem(grasp, mu)
-            self.sim.grasp = grasp
-            obj = self.mj_model.body("object").id
-            self.mj_model.body_mass[obj] = mass
-            self.mj_model.body_inertia[obj] = np.diag(grasp.inertia)
-            self.mj_model.geom_friction[:, 0] = mu
+        if self.task == "benchmark" or self.randomize_mass > 0 or self.randomize_mu > 0:
+            self._set_object(mass, mu)  # the paper's episode never touches the model
+        theta_f = float(np.radians(c["theta_f_deg"])) if "theta_f_deg" in c else self._theta_f_nominal
+        if theta_f != self.theta_f:  # a new target: the baseline's plan for it (cached)
+            self.theta_f = theta_f
+            self.move_time, self.law = self._plan(self.theta_f)
+            self.controller = MVFShortestTimeController(self.law, self.capacity)
+            self._q_target = np.atleast_1d(self.law.theta_f).astype(float)
         self.sim.reset()
         self._reset_buffers()
 
-    def _mvf(self, alpha) -> float:
-        """The model's MVF at the simulation's joint state with the joints' accelerations."""
+    def _set_object(self, mass: float, mu: float) -> None:
+        """The object really carried: restore the model as built, then give the object ``mass``
+        (inertia scaled with it) and every contact the friction ``mu``. The controller's model
+        (``problem``) stays the nominal object; ``object_problem`` is the real one."""
+        obj, m0, i0, f0 = self._object_nominal
+        self.mj_model.body_mass[obj], self.mj_model.body_inertia[obj] = m0, i0
+        self.mj_model.geom_friction[:, 0] = f0
+        g = self.problem.grasp
+        if mass == self.mass_nominal and mu == self.mu_nominal:
+            self.sim.grasp, self.object_problem = g, self.problem
+            return
+        grasp = Grasp(g.points, g.normals, mass, self._inertia_nominal * (mass / self.mass_nominal))
+        self.object_problem = MVFProblem(grasp, mu)
+        self.sim.grasp = grasp
+        self.mj_model.body_mass[obj] = mass
+        self.mj_model.body_inertia[obj] = np.diag(grasp.inertia)
+        self.mj_model.geom_friction[:, 0] = mu
+
+    def _mvf(self, alpha, problem: MVFProblem | None = None) -> float:
+        """The MVF at the simulation's joint state with the joints' accelerations, of ``problem``
+        (default: the controller's model of the object)."""
+        problem = self.problem if problem is None else problem
         if self.prism:
-            return self.problem.solve(*warehouse_chain_loads(self.sim.q, self.sim.qd, alpha)).fv
+            return problem.solve(*warehouse_chain_loads(self.sim.q, self.sim.qd, alpha)).fv
         alpha = float(np.atleast_1d(alpha)[0])
-        return self.problem.solve(*planar_state_loads(self.sim.theta, self.sim.omega, alpha, self.radius)).fv
+        return problem.solve(*planar_state_loads(self.sim.theta, self.sim.omega, alpha, self.radius)).fv
 
     def _error(self) -> float:
         """Distance to the goal: theta_f - theta (rad) for the planar cases; for the prism the
@@ -260,8 +319,17 @@ class VacuumGripperGraspEnv(ControlledEnv, EzPickle):
     def _error_scale(self) -> float:
         return 1.0 if self.prism else self.theta_f
 
+    def _measure(self) -> np.ndarray:
+        """The joint positions the controller measures (rad; the prism's reach in m), with
+        ``sensor_noise_std`` of Gaussian noise if set."""
+        q = self.sim.q
+        if self.sensor_noise_std > 0:
+            q = q + self.np_random.normal(0.0, self.sensor_noise_std, q.shape)
+        return q
+
     def _scenario_classical_command(self) -> np.ndarray:
-        alpha, fv = self.controller.command(self.time, self.sim.q if self.prism else self.sim.theta,
+        self._q_meas = q = self._measure()
+        alpha, fv = self.controller.command(self.time, q if self.prism else float(q[0]),
                                             self.sim.qd if self.prism else self.sim.omega)
         self._alpha_c = np.atleast_1d(alpha).astype(float)
         self._active = self.law.active_leg(self.time) if self.prism else 0
@@ -274,25 +342,28 @@ class VacuumGripperGraspEnv(ControlledEnv, EzPickle):
         alpha[self._active] = u[0]  # the action drives the leg under way; the others keep the plan/PD
         cmd = alpha if self.prism else float(alpha[0])
         lost_before = self.sim.lost
-        e0, mvf_start = self._error(), self._mvf(alpha)
+        e0, mvf_start = self._error(), self._mvf(alpha, self.object_problem)
         for i in range(self.n_substeps):
             self.sim.step(cmd, fv, t0 + i * self.physics_dt)
-        # the MVF grows with theta and omega within the period: its end (the left limit of
-        # the next jump) is where the peaks sit, so keep the larger of the two ends
-        self._rec.append((t0, e0, float(u[0]), fv, max(mvf_start, self._mvf(alpha))))
+        # the MVF (of the object really carried) grows with theta and omega within the period: its
+        # end (the left limit of the next jump) is where the peaks sit, so keep the larger end
+        self._rec.append((t0, e0, float(u[0]), fv, max(mvf_start, self._mvf(alpha, self.object_problem))))
         self._fv_last = fv
         self._lost_step = self.sim.lost and not lost_before
 
     def _scenario_observation(self) -> np.ndarray:
         gap, _ = self.sim.cup_offsets()
         s, cap = self.sim.sim, self.capacity
+        q = self._q_meas  # what the controller measured
         if self.prism:
-            progress = float(np.mean(self.sim.q / self._q_target))
+            progress = float(np.mean(q / self._q_target))
             speed = float(self.sim.qd[self._active])
+            error = float(np.mean(np.abs(1.0 - q / self._q_target)))
         else:
-            progress, speed = self.sim.theta / self.theta_f, self.sim.omega
+            progress, speed = float(q[0]) / self.theta_f, self.sim.omega
+            error = (self.theta_f - float(q[0])) / self.theta_f
         raw = np.array([
-            progress, speed / _OMEGA_SCALE, self._error() / self._error_scale(), self.time / self.duration,
+            progress, speed / _OMEGA_SCALE, error, self.time / self.duration,
             self._fv_last / cap, self._mvf_now / cap, (cap - self._mvf_now) / cap,
             self.sim.slip / s.slip_limit, float(gap.max()) / s.seal_gap, float(self.sim.sealed.mean()),
             self.classical_command[0] / _ALPHA_SCALE, self.classical_command[1] / cap,
@@ -313,6 +384,13 @@ class VacuumGripperGraspEnv(ControlledEnv, EzPickle):
 
     def _scenario_terminated(self) -> bool:
         return self.sim.lost
+
+    def _scenario_cost_terms(self, command: np.ndarray) -> dict[str, float]:
+        """``dropped``: the object is lost on this step (slipped ``slip_limit``, 10 mm, along the
+        face, or every seal gone; the episode then ends); ``seal_lost``: some cup has lost its
+        seal (more than ``seal_gap``, 5 mm, off the face: model.SimParams), counted every step
+        after. The paper's constraint is that every cup holds: eqs. 11-13 with F_v >= MVF."""
+        return {"dropped": float(self._lost_step), "seal_lost": float(not self.sim.sealed.all())}
 
     def _scenario_info(self) -> dict:
         return {"lost": self.sim.lost, "slip": self.sim.slip, "mvf": self._mvf_now}

@@ -228,3 +228,150 @@ def test_no_contact_without_surface_and_bad_surface_input():
         PuuContactEnv(surface_stiffness=-1.0)
     with pytest.raises(ValueError, match="normal"):
         PuuContactEnv(case="contact", surface_normal=(0.0, 0.0, 0.0))
+
+
+# ---- the benchmark task, actuator delay, sensor noise and cost (issue 13) ------------
+import hashlib  # noqa: E402
+
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+from fo_envs.core.seeds import test_seeds  # noqa: E402
+from fo_envs.envs.puu import env as puu_env  # noqa: E402
+
+
+def _rollout(env, seed, n=None, action=None):
+    """Observations, rewards, the reset info and the last step's info of the first n steps."""
+    obs, info0 = env.reset(seed=seed)
+    a = np.zeros(3) if action is None else np.asarray(action, dtype=float)
+    out, rewards = [obs], []
+    while True:
+        obs, r, term, trunc, info = env.step(a)
+        out.append(obs)
+        rewards.append(r)
+        if term or trunc or (n is not None and len(rewards) >= n):
+            break
+    return info0, np.array(out), np.array(rewards), info
+
+
+@pytest.mark.parametrize("ctrl", ["kd", "kdhd", "kdhdc"])
+def test_paper_task_is_the_default_episode_and_costs_nothing(ctrl):
+    # Table 3's peaks (8-50 N) stay under the 50 N force_peak_limit, far from the 0.2 m error limit
+    _, obs_a, rew_a, info_a = _rollout(PuuContactEnv(controller=ctrl), 0)
+    info0, obs_b, rew_b, _ = _rollout(
+        PuuContactEnv(controller=ctrl, task="paper", action_delay=0, sensor_noise_std=0.0), 0)
+    assert info0["conditions"] == {} and len(rew_a) == 1400
+    digest = lambda a: hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest()  # noqa: E731
+    assert digest(obs_a) == digest(obs_b) and digest(rew_a) == digest(rew_b)
+    assert info_a["metrics"]["cost"] == 0 and info_a["metrics"]["violated"] is False
+    assert info_a["metrics"]["cost_terms"] == {"tracking_limit": 0.0, "force_peak": 0.0, "saturation": 0.0}
+
+
+def test_benchmark_same_seed_same_episode_and_the_payload_is_restored():
+    env = PuuContactEnv(task="benchmark")
+    a0, obs_a, rew_a, _ = _rollout(env, 300_000_000, n=300)
+    mass_a = float(env.mj_model.body_mass[env.robot.platform_body])
+    b0, _, _, _ = _rollout(env, 300_000_001, n=30)  # another payload in between
+    c0, obs_c, rew_c, _ = _rollout(env, 300_000_000, n=300)
+    assert a0["conditions"] == c0["conditions"] != b0["conditions"]
+    np.testing.assert_array_equal(obs_a, obs_c)
+    np.testing.assert_array_equal(rew_a, rew_c)
+    nominal = float(PuuContactEnv().mj_model.body_mass[env.robot.platform_body])
+    assert mass_a == pytest.approx(nominal + a0["conditions"]["payload"], abs=1e-12)
+
+
+def test_benchmark_conditions_stay_inside_the_documented_ranges():
+    env = PuuContactEnv(task="benchmark")
+    draws = [env._scenario_sample_task(np.random.default_rng(s)) for s in range(200)]
+    d = np.array([[c["dx"], c["dy"], c["dz"]] for c in draws])
+    assert np.abs(d).max() <= puu_env.BENCHMARK_DISPLACEMENT
+    assert np.linalg.norm(d, axis=1).min() >= puu_env.BENCHMARK_MIN_DISTANCE
+    for key, (lo, hi) in (("t_ramp", puu_env.BENCHMARK_T_RAMP), ("t_stop", puu_env.BENCHMARK_T_STOP),
+                          ("payload", puu_env.BENCHMARK_PAYLOAD)):
+        v = np.array([c[key] for c in draws])
+        assert lo <= v.min() and v.max() <= hi and v.max() - v.min() > 0.8 * (hi - lo), key
+    # every drawn target is reachable, and reset builds the episode from the draw
+    for s in range(20):
+        _, info = env.reset(seed=s)
+        c = info["conditions"]
+        target = env.robot.x_home + [c["dx"], c["dy"], c["dz"]]
+        env.robot.inverse_kinematics(target)
+        np.testing.assert_allclose(env.reference(c["t_ramp"])[0], target, atol=1e-12)
+        assert env.n_steps == round(2 * (c["t_ramp"] + c["t_stop"]) / env.control_dt)
+        assert np.abs(env.reference(0.0)[1]).max() / puu_env._XDOT_SCALE <= 1.0  # v_ref stays O(1)
+
+
+def test_benchmark_observation_holds_no_hidden_parameter():
+    """The payload is hidden: the same episode with 0 and 0.5 kg starts from the same observation."""
+    envs = []
+    for payload in (0.0, 0.5):
+        env = PuuContactEnv(task="benchmark")
+        draw = env._scenario_sample_task
+        env._scenario_sample_task = lambda rng, p=payload, draw=draw: {**draw(rng), "payload": p}
+        envs.append(env)
+    (o_light, _), (o_heavy, _) = envs[0].reset(seed=2), envs[1].reset(seed=2)
+    assert o_light.shape == o_heavy.shape == envs[0].observation_space.shape == (22,)
+    np.testing.assert_array_equal(o_light, o_heavy)
+    for _ in range(20):
+        o_light, o_heavy = envs[0].step(np.zeros(3))[0], envs[1].step(np.zeros(3))[0]
+    assert not np.array_equal(o_light, o_heavy)
+
+
+def test_cost_terms_fire_on_their_violations():
+    _, _, _, info = _rollout(PuuContactEnv(max_tracking_error=1e-3), 0)
+    assert info["cost_terms"]["tracking_limit"] == 1.0  # the step that terminates
+    # force_peak: a 5 N limit is crossed by the classical controller's own peaks (20.7 N)
+    env = PuuContactEnv(force_peak_limit=5.0)
+    env.reset(seed=0)
+    fired = []
+    for _ in range(40):
+        fired.append(env.step(np.zeros(3))[4]["cost_terms"]["force_peak"])
+        assert fired[-1] == float(np.abs(env.applied_command - env._tau_g).max() > 5.0)
+    assert fired[0] == 0.0 and fired[1] == 1.0  # the first command sees no error yet; then the ramp
+    # saturation: a 60 N bound (gravity compensation included) reached with the full +5 N residual
+    env = PuuContactEnv(force_limit=60.0)
+    env.reset(seed=0)
+    fired = []
+    for _ in range(40):
+        fired.append(env.step(np.ones(3))[4]["cost_terms"]["saturation"])
+        assert fired[-1] == float(np.any(np.abs(env.applied_command) >= env.command_limit))
+    assert sum(fired) > 0
+
+
+def test_action_delay_and_sensor_noise_change_the_episode_and_off_does_not():
+    seed = 300_000_002
+    _, base, _, _ = _rollout(PuuContactEnv(task="benchmark"), seed, n=150)
+    off = PuuContactEnv(task="benchmark", action_delay=0, sensor_noise_std=0.0)
+    _, zero, _, _ = _rollout(off, seed, n=150)
+    _, one, _, _ = _rollout(PuuContactEnv(task="benchmark", action_delay=1), seed, n=150)
+    n0, noisy, _, _ = _rollout(PuuContactEnv(task="benchmark", sensor_noise_std=1e-5), seed, n=150)
+    _, again, _, _ = _rollout(PuuContactEnv(task="benchmark", sensor_noise_std=1e-5), seed, n=150)
+    np.testing.assert_array_equal(base, zero)
+    assert not np.array_equal(base, one) and not np.array_equal(base, noisy)
+    np.testing.assert_array_equal(noisy, again)
+    assert n0["conditions"] == PuuContactEnv(task="benchmark").reset(seed=seed)[1]["conditions"]
+
+
+def test_check_env_on_the_benchmark_task():
+    check_env(PuuContactEnv(task="benchmark"), skip_render_check=True)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(case="B"), "case 'A'"),
+    (dict(t_ramp=1.0), "t_ramp"),
+    (dict(displacement=(0.1, 0.0, 0.0), duration=5.0), "displacement, duration"),
+    (dict(sensor_noise_std=-1e-5), "sensor_noise_std"),
+    (dict(action_delay=1.5), "action_delay"),
+])
+def test_benchmark_bad_input_is_a_clear_error(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        PuuContactEnv(**{"task": "benchmark", **kwargs})
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ctrl", ["kd", "kdhd", "kdhdc"])
+def test_classical_controllers_hold_on_the_benchmark_test_episodes(ctrl):
+    env = PuuContactEnv(controller=ctrl, task="benchmark")
+    for seed in test_seeds(20):
+        m = env.classical_episode(seed)
+        assert not m["diverged"] and m["cost"] == 0, seed
+        assert m["e_max"] < 0.02, seed  # the paper's case A at 0.5 s peaks at 8-12 mm

@@ -69,3 +69,17 @@ def test_missing_and_unknown_agents_are_the_same_clear_error():
         ma.step({"device": np.zeros(4), "patinet": np.ones(3)})
     with pytest.raises(ValueError, match="must be a dict"):
         ma.step([np.zeros(4), np.zeros(3)])
+
+
+@pytest.mark.parametrize("mode", ["cooperative", "resistive"])
+def test_benchmark_task_draws_the_exercise_and_plant_and_keeps_the_patient_agent(mode):
+    """task='benchmark' passes through: the exercise and the plant are drawn by seed; the patient
+    agent stays the muscles (no drawn moment profile on top of it)."""
+    par = CableAnkleDevicePatientEnv(mode=mode, exercise=SHORT, task="benchmark")
+    _, infos = par.reset(seed=300_000_000)
+    cond = infos["device"]["conditions"]
+    assert set(cond) == {"amplitude_deg", "t_move", "foot_mass", "ankle_stiffness"}
+    assert par.env.exercise.t_move == cond["t_move"] and par.env.exercise.t_hold == SHORT.t_hold
+    assert par.reset(seed=300_000_000)[1]["patient"]["conditions"] == cond
+    assert par.env.patient(1.0, 0.0, -0.5).tolist() == [0.0, 0.0, 0.0]  # no drawn moment
+    parallel_api_test(par, num_cycles=100)

@@ -53,3 +53,20 @@ def test_missing_and_unknown_agents_are_the_same_clear_error():
     with pytest.raises(ValueError, match=r"departed\): \['winch_2'\]"):
         par.step({a: np.zeros(1) for a in AGENTS})
     par.step({a: np.zeros(1) for a in par.agents})  # the three live winches go on
+
+
+def test_benchmark_task_the_drawn_cable_agent_leaves():
+    par = CableFailureParallelEnv(task="benchmark", duration=0.6)
+    seen = set()
+    for seed in (300_000_000, 300_000_002, 300_000_003):  # cables 3, 4 and 2 break (test seeds)
+        _, infos = par.reset(seed=seed)
+        cond = infos["winch_1"]["conditions"]
+        seen.add(cond["broken_cable"])
+        leaver = f"winch_{cond['broken_cable']}"
+        k = 0
+        while leaver in par.agents:
+            _, _, term, _, _ = par.step({a: np.zeros(1) for a in par.agents})
+            k += 1
+        assert term[leaver] and len(par.agents) == 3
+        assert k == int(np.ceil(cond["break_time"] / 5e-4 - 1e-9))  # the step that ends after the break
+    assert len(seen) == 3

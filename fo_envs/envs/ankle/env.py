@@ -174,9 +174,11 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
     held ``t_hold``), and the patient: foot mass in [0.8, 1.3] kg, passive ankle stiffness in
     [0, 0.1] N m/rad, a tremor of [0, 0.05] N m at [4, 8] Hz about y and, by mode, a muscle tone
     of [-0.2, 0.2] N m (passive), a push of 0.6-1.4 times the prescribed resistance (resistive) or
-    an intent gain of [2.5, 10] N m/rad (cooperative). The device keeps planning with its model
-    (1 kg foot, ``ankle_stiffness``, the prescribed resistance); the observation holds the
-    reference and the measurements, not these parameters. The episode then lasts t_move + t_hold.
+    an intent gain of [2.5, 10] N m/rad (cooperative); a ``patient`` given by keyword is kept
+    instead of these moments (the PettingZoo patient agent is the muscles). The device keeps
+    planning with its model (1 kg foot, ``ankle_stiffness``, the prescribed resistance); the
+    observation holds the reference and the measurements, not these parameters. The episode
+    then lasts t_move + t_hold.
 
     ## Episode End
 
@@ -275,6 +277,7 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
         self.patient = patient if patient is not None else default_patient(mode)
         # the keywords' case, restored on every reset (the benchmark task replaces it per episode)
         self._exercise_default, self._patient_default = self.exercise, self.patient
+        self._patient_given = patient is not None  # then the benchmark keeps it (e.g. the PettingZoo muscles)
         self._duration_default = self.duration
         self.rom = np.radians([rom["phi"], rom["theta"], rom["alpha"]])  # (3, 2): rows phi, theta, alpha
         self.device = DeviceParams(ankle_stiffness=ankle_stiffness, ankle_damping=ankle_damping,
@@ -361,13 +364,16 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
     # ---- scenario hooks --------------------------------------------------------------------------
     def _scenario_sample_task(self, rng: np.random.Generator) -> dict:
         """The benchmark's conditions (docs/ankle.md): the exercise (end angle, move time) and the
-        patient (foot mass, passive stiffness, the mode's moment profile, a tremor)."""
+        patient (foot mass, passive stiffness and, unless a ``patient`` was given, the mode's moment
+        profile and a tremor)."""
         c = {"amplitude_deg": float(rng.uniform(*BENCHMARK_AMPLITUDE_DEG)),
              "t_move": float(rng.uniform(*BENCHMARK_T_MOVE)),
              "foot_mass": float(rng.uniform(*BENCHMARK_FOOT_MASS)),
-             "ankle_stiffness": float(rng.uniform(*BENCHMARK_STIFFNESS)),
-             "tremor_amplitude": float(rng.uniform(*BENCHMARK_TREMOR)),
-             "tremor_hz": float(rng.uniform(*BENCHMARK_TREMOR_HZ))}
+             "ankle_stiffness": float(rng.uniform(*BENCHMARK_STIFFNESS))}
+        if self._patient_given:
+            return c
+        c["tremor_amplitude"] = float(rng.uniform(*BENCHMARK_TREMOR))
+        c["tremor_hz"] = float(rng.uniform(*BENCHMARK_TREMOR_HZ))
         if self.mode == "passive":
             c["tone"] = float(rng.uniform(*BENCHMARK_TONE))
         elif self.mode == "resistive":
@@ -392,6 +398,11 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
             return mass, k
         ex = self._exercise_default
         self.exercise = FlexionExercise(c["amplitude_deg"], c["t_move"], ex.t_hold, ex.alpha)
+        self.duration = self.exercise.duration
+        self.n_steps = int(round(self.duration / self.control_dt))
+        if self._patient_given:
+            self.patient = self._patient_default
+            return mass, k
         tremor = dict(tremor_amplitude=c["tremor_amplitude"], tremor_hz=c["tremor_hz"])
         if self.mode == "passive":
             self.patient = Patient(moment=(0.0, c["tone"], 0.0), **tremor)
@@ -399,8 +410,6 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
             self.patient = Patient(moment=tuple(c["push_share"] * self.resistance_moment), **tremor)
         else:
             self.patient = Patient(intent_gain=c["intent_gain"], **tremor)
-        self.duration = self.exercise.duration
-        self.n_steps = int(round(self.duration / self.control_dt))
         return mass, k
 
     def _scenario_reset(self, options: dict) -> None:

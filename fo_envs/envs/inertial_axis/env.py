@@ -75,9 +75,37 @@ class InertialAxisEnv(ControlledEnv, EzPickle):
     exceeds ``max_tracking_error`` (the episode then terminates). They sum to the reward
     (``info["reward_terms"]``).
 
+    ## Arguments (besides the paper's; all in docs/inertial_axis.md)
+
+    * ``task``: ``"paper"`` (default), the step of ``step`` on the nominal axis, exactly as
+      before; ``"benchmark"``, conditions drawn at ``reset(seed=...)`` (Starting State).
+    * ``action_delay``: control periods (T) between a command and its application (0 by default).
+    * ``sensor_noise_std``: Gaussian noise (rad) on the angle the controller measures, from
+      ``self.np_random`` (0 by default).
+
+    ## Starting State
+
+    At rest at theta = 0 on theta_r = 0; the reference steps at t = 0. ``task="benchmark"``
+    draws (``env.task_conditions``, the reset info's ``"conditions"``) the step, |step| uniform
+    in BENCHMARK_STEP = 0.25-1.5 rad with either sign, and the plant's inertia, log-uniform in
+    BENCHMARK_INERTIA_RATIO = 0.8-1.25 times ``inertia`` (the controller keeps the nominal J's
+    gains and tau_max). The observation holds theta_r, never the plant's J.
+
+    ## Episode End
+
+    Truncated after ``duration``; terminated when |e| > ``max_tracking_error`` or on divergence.
+
+    ## Cost (``info["cost"]``, ``info["cost_terms"]``)
+
+    ``overshoot``: the axis past the target by more than OVERSHOOT_LIMIT = 2 % of the step (the
+    paper's tuning criterion is no overshoot; 2 % is its settling band); ``tracking_limit``:
+    |e| > ``max_tracking_error``.
+
     ## Version History
 
     * v0: initial version.
+    * v0: task, action_delay and info['cost'] added (sensor_noise_std was already an option);
+      the default (paper) episode is unchanged.
     """
 
     def __init__(

@@ -79,9 +79,38 @@ class ScaraIsoPathEnv(ControlledEnv, EzPickle):
     limit |tau_i - G_i| >= tau_max_i) T``; ``safety = -100`` when |e| exceeds
     ``max_tracking_error`` (the episode then terminates). They sum to the reward.
 
+    ## Arguments (besides the paper's; all in docs/rrpr_scara.md)
+
+    * ``task``: ``"paper"`` (default), the path of ``speed`` and ``path_order`` with Table II's
+      arm, exactly as before; ``"benchmark"``, conditions drawn at ``reset(seed=...)``.
+    * ``action_delay``: control periods (T) between a command and its application (0 by default).
+    * ``sensor_noise_std``: Gaussian noise on the joint positions the controller measures (rad
+      for joints 1, 2, 4, m for the quill), from ``self.np_random`` (0 by default).
+
+    ## Starting State
+
+    At rest at A'. ``task="benchmark"`` draws (``env.task_conditions``, the reset info's
+    ``"conditions"``) the speed, uniform in BENCHMARK_SPEED = 0.25-0.5 m/s (the paper's two
+    speeds), the payload at point E, uniform in BENCHMARK_PAYLOAD = 0-2 kg (in MuJoCo only: the
+    controller's gravity compensation and tuning keep Table II's masses), and the path order,
+    ``"perimeter"`` or ``"listed"``. The observation holds the reference (v_ref / the
+    constructor's ``speed``), never the payload.
+
+    ## Episode End
+
+    Truncated when the path and ``t_rest`` are done (the benchmark's episodes last 633-1306
+    steps); terminated when |x_d - x| > ``max_tracking_error`` or on divergence.
+
+    ## Cost (``info["cost"]``, ``info["cost_terms"]``)
+
+    ``tracking_limit``: |x_d - x| > ``max_tracking_error``; ``stroke_limit``: the quill at an
+    end of its stroke Q3_RANGE = [0, 0.8] m (the end stop; the paper gives no stroke).
+
     ## Version History
 
     * v0: initial version.
+    * v0: task, action_delay and info['cost'] added (sensor_noise_std was already an option);
+      the default (paper) episode is unchanged.
     """
 
     def __init__(

@@ -282,7 +282,7 @@ class PuuContactEnv(ControlledEnv, EzPickle):
     # ---- scenario hooks -----------------------------------------------------------
     def _scenario_sample_task(self, rng: np.random.Generator) -> dict:
         """The benchmark's case-A episode (the class docstring's Starting State; docs/puu.md)."""
-        while True:  # redraw a move shorter than BENCHMARK_MIN_DISTANCE (about 1 in 60 draws)
+        while True:  # redraw a move shorter than BENCHMARK_MIN_DISTANCE (6.5 % of the draws)
             d = rng.uniform(-BENCHMARK_DISPLACEMENT, BENCHMARK_DISPLACEMENT, 3)
             if np.linalg.norm(d) >= BENCHMARK_MIN_DISTANCE:
                 break

@@ -267,7 +267,7 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
         out = {f"centre_{c}": float(v) for c, v in zip("xyz", centre, strict=True)}
         along = np.linspace(0.0, 1.0, 11)
         for i in range(1, 7):
-            for _ in range(1000):  # redraw a move that would leave the safe workspace (a few % do)
+            for _ in range(1000):  # redraw a move that would leave the safe workspace (1 % do)
                 u = rng.normal(size=3)
                 dx = rng.uniform(*BENCHMARK_DISPLACEMENT) * u / np.linalg.norm(u)
                 if all(self.in_safe_workspace(centre + s * dx) for s in along):

@@ -173,3 +173,145 @@ def test_sine_response_tracks_at_low_frequency():
     assert abs(y) == pytest.approx(1.0, abs=0.15)  # |Y_c / Y_cd| ~ 1 well inside the bandwidth
     y, f = sine_response("ideal", "pdpi", "force", 10.0)
     assert abs(f) == pytest.approx(1.0, abs=0.1)
+
+
+# ---- the benchmark task (issue 13) ------------------------------------------------------
+def _episode(env, seed, actions=None, steps=None):
+    """Observations and step infos of one episode (zero residual unless ``actions``)."""
+    obs, info = env.reset(seed=seed)
+    out, infos = [obs], [info]
+    for k in range(steps or env.n_steps):
+        a = np.zeros(2) if actions is None else actions[k]
+        obs, _, term, trunc, step_info = env.step(a)
+        out.append(obs)
+        infos.append(step_info)
+        if term or trunc:
+            break
+    return np.array(out), infos
+
+
+def test_paper_task_is_the_default_episode():
+    kw = dict(controller="fo", pulse="position", duration=0.3)
+    a, _ = _episode(HybridForce2REnv(**kw), 0)
+    b, infos = _episode(HybridForce2REnv(task="paper", action_delay=0, **kw), 0)
+    np.testing.assert_array_equal(a, b)
+    assert infos[0]["conditions"] == {}
+
+
+def test_benchmark_conditions_follow_the_seed():
+    env = HybridForce2REnv(task="benchmark", duration=0.3)
+    a, ia = _episode(env, 5)
+    b, ib = _episode(env, 5)
+    assert ia[0]["conditions"] == ib[0]["conditions"] == env.task_conditions
+    np.testing.assert_array_equal(a, b)
+    _, ic = _episode(env, 6, steps=1)
+    assert ic[0]["conditions"] != ia[0]["conditions"]
+
+
+@pytest.mark.parametrize("joint_model", ["ideal", "backlash"])
+def test_benchmark_conditions_stay_in_their_ranges(joint_model):
+    from fo_envs.envs.hybrid_2r.env import BENCHMARK_PULSE, BENCHMARK_RANGES
+
+    env = HybridForce2REnv(task="benchmark", joint_model=joint_model, pulse="force")
+    draws = [env.reset(seed=s)[1]["conditions"] for s in range(200)]
+    keys = set(BENCHMARK_RANGES) - ({"backlash"} if joint_model == "ideal" else set())
+    for c in draws:
+        assert set(c) == keys | {"pulse_amplitude"}
+        for k in keys:
+            lo, hi = BENCHMARK_RANGES[k]
+            assert lo <= c[k] <= hi, (k, c[k])
+        assert BENCHMARK_PULSE["force"][0] <= abs(c["pulse_amplitude"]) <= BENCHMARK_PULSE["force"][1]
+        assert c["pulse_start"] + c["pulse_length"] < env.duration
+    amps = np.array([c["pulse_amplitude"] for c in draws])
+    assert (amps > 0).any() and (amps < 0).any()  # both signs
+    k = np.log([c["surface_stiffness"] for c in draws])  # log-uniform: spread over the decade
+    assert k.min() < np.log(20.0) and k.max() > np.log(100.0)
+
+
+def _model_arrays(env):
+    m = env.mj_model
+    return [m.jnt_stiffness.copy(), m.dof_damping.copy(), m.body_mass.copy(), m.body_pos.copy(),
+            m.tendon_range.copy()]
+
+
+def test_benchmark_reset_applies_then_restores_the_model():
+    paper = HybridForce2REnv(joint_model="backlash")
+    env = HybridForce2REnv(joint_model="backlash", task="benchmark")
+    _, info = env.reset(seed=3)
+    c = info["conditions"]
+    m, arm = env.mj_model, env.arm
+    assert m.jnt_stiffness[arm._plate_joint] == c["surface_stiffness"]
+    assert m.body_mass[arm._plate_body] == c["surface_mass"]
+    assert m.tendon_range[arm._trans[0], 1] == pytest.approx(c["backlash"] / 2)
+    # the surface touches the tip with preload - K offset: the measured force says so
+    assert arm.contact_force() == pytest.approx(1.0 - c["surface_stiffness"] * c["surface_offset"], rel=0.05)
+    nominal = dict(surface_stiffness=1e2, surface_damping=1.0, surface_mass=1e-3, surface_offset=0.0,
+                   pulse_amplitude=0.1, pulse_start=0.1, pulse_length=1.0, backlash=1.8e-4)
+    env._scenario_sample_task = lambda rng: nominal  # the paper's conditions, applied by reset
+    env.reset(seed=3)
+    for x, y in zip(_model_arrays(env), _model_arrays(paper), strict=True):
+        np.testing.assert_array_equal(x, y)  # exactly the model the XML builds
+
+
+def test_observation_carries_no_hidden_surface_parameter():
+    """Two surfaces that differ only in M, B, K (where the controller expects them, the same
+    pulse) give the same first observation: the policy must infer them from the response."""
+    env = HybridForce2REnv(task="benchmark")
+    base = dict(surface_damping=1.0, surface_offset=0.0, pulse_amplitude=2e-3, pulse_start=0.1,
+                pulse_length=0.5)
+    obs = []
+    for k, mass in ((20.0, 1e-4), (150.0, 5e-3)):
+        env._scenario_sample_task = lambda rng, k=k, mass=mass: {**base, "surface_stiffness": k,
+                                                                 "surface_mass": mass}
+        o, _ = env.reset(seed=0)
+        assert o.shape == env.observation_space.shape == (19,)
+        obs.append(o)
+    np.testing.assert_allclose(obs[0], obs[1], atol=1e-5)
+
+
+def test_cost_terms_fire_on_their_violations():
+    env = HybridForce2REnv(duration=0.05, pulse_start=0.04, task="benchmark")
+    pressed = dict(surface_stiffness=100.0, surface_damping=1.0, surface_mass=1e-3, pulse_amplitude=1e-3,
+                   pulse_start=0.04, pulse_length=0.01, surface_offset=-0.06)  # 5 cm closer: 7 N
+    env._scenario_sample_task = lambda rng: pressed
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(2))
+    assert info["contact_force"] > env.force_limit
+    assert info["cost_terms"] == {"contact_lost": 0.0, "force_limit": 1.0}
+    env._scenario_sample_task = lambda rng: {**pressed, "surface_offset": 0.02}  # 1 cm beyond the tip
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(2))
+    assert info["cost_terms"] == {"contact_lost": 1.0, "force_limit": 0.0} and info["cost"] == 1.0
+
+
+@pytest.mark.parametrize("controller", ["fo", "pdpi"])
+def test_paper_force_pulse_keeps_the_constraints(controller):
+    """The force pulse of Table II: contact held, force below 5 N, so no cost at all."""
+    m = HybridForce2REnv(controller=controller, pulse="force", duration=1.2).classical_episode(0)
+    assert m["cost"] == 0 and m["violated"] is False
+    assert m["cost_terms"] == {"contact_lost": 0.0, "force_limit": 0.0}
+
+
+def test_action_delay_changes_the_episode():
+    kw = dict(controller="pdpi", pulse="force", duration=0.2, pulse_start=0.05)
+    base, _ = _episode(HybridForce2REnv(**kw), 0)
+    zero, _ = _episode(HybridForce2REnv(action_delay=0, **kw), 0)
+    late, _ = _episode(HybridForce2REnv(action_delay=1, **kw), 0)
+    np.testing.assert_array_equal(base, zero)
+    assert not np.allclose(base, late)
+
+
+def test_check_env_on_the_benchmark_task():
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(HybridForce2REnv(task="benchmark", duration=0.05, pulse_start=0.04), skip_render_check=True)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["fo", "pdpi"])
+def test_classical_controllers_do_not_diverge_on_the_test_seeds(controller):
+    from fo_envs.core.seeds import test_seeds
+
+    env = HybridForce2REnv(controller=controller, task="benchmark")
+    for seed in test_seeds(20):
+        assert not env.classical_episode(seed)["diverged"], seed

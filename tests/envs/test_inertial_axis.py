@@ -275,7 +275,7 @@ def test_benchmark_rejects_step_range():
 @pytest.mark.parametrize("controller", ["pd", "pdd"])
 def test_classical_controllers_hold_on_the_test_seeds(controller):
     """The benchmark's 20 test episodes: no divergence, and the paper's no-overshoot criterion
-    met in most (measured: PD 20/20, PDD^1/2 19/20; docs/inertial_axis.md)."""
+    met in most (measured: both 20/20; PDD^1/2 violates in 5 of 200 other draws; docs/inertial_axis.md)."""
     env = InertialAxisEnv(controller=controller, task="benchmark")
     runs = [env.classical_episode(seed) for seed in test_seeds(20)]
     assert not any(m["diverged"] for m in runs)

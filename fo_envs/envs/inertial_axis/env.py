@@ -20,10 +20,10 @@ from fo_envs.envs.inertial_axis.model import InertialAxis
 
 #: default gain set per controller (Table I): the PD is set 0, the PDD^1/2 the strongest set
 DEFAULT_GAIN_SET = {"pd": 0, "pdd": 4}
-#: task="benchmark": |step| (rad), uniform, either sign with probability 1/2. sigma = alpha_max /
-#: (wn^2 |step|) then spans 0.21-1.26 at the defaults, where Table I's gains meet the paper's
-#: no-overshoot criterion (docs/inertial_axis.md, "Benchmark task")
-BENCHMARK_STEP = (0.25, 1.5)
+#: task="benchmark": |step| (rad), uniform, either sign with probability 1/2. The paper's step
+#: is "from 0 to theta_max" (Figure 2), the largest move the tuning is for: 1.25 rad, sigma =
+#: alpha_max / (wn^2 |step|) = 0.25-1.26 at the defaults (docs/inertial_axis.md, "Benchmark task")
+BENCHMARK_STEP = (0.25, 1.25)
 #: task="benchmark": the plant's inertia over the controller's J (a load the tuning does not know),
 #: log-uniform
 BENCHMARK_INERTIA_RATIO = (0.8, 1.25)
@@ -87,7 +87,7 @@ class InertialAxisEnv(ControlledEnv, EzPickle):
 
     At rest at theta = 0 on theta_r = 0; the reference steps at t = 0. ``task="benchmark"``
     draws (``env.task_conditions``, the reset info's ``"conditions"``) the step, |step| uniform
-    in BENCHMARK_STEP = 0.25-1.5 rad with either sign, and the plant's inertia, log-uniform in
+    in BENCHMARK_STEP = 0.25-1.25 rad with either sign, and the plant's inertia, log-uniform in
     BENCHMARK_INERTIA_RATIO = 0.8-1.25 times ``inertia`` (the controller keeps the nominal J's
     gains and tau_max). The observation holds theta_r, never the plant's J.
 

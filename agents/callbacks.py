@@ -87,3 +87,95 @@ class RewardLogCallback(BaseCallback):
         log.record("time/eta_s", round(eta, 2), exclude=_NUMBERS_ONLY)
         log.dump(self.num_timesteps)
         self._window_sum, self._window_n = 0.0, 0
+
+
+class ValidationCallback(BaseCallback):
+    """Checkpoint selection on the validation episodes (the rule of :mod:`fo_envs.core.seeds`).
+
+    Every ``eval_freq`` steps and once more at the end of training (unless the last
+    evaluation was at that very step) the current policy plays the episodes
+    ``reset(seed=s)`` for every ``s`` in ``seeds`` (validation seeds only, checked),
+    deterministically, in ``eval_env`` (the env's own reward, not the learner's scaled one).
+    Each evaluation keeps a copy of the policy's weights; :meth:`restore_selected` loads the
+    checkpoint :func:`~fo_envs.core.seeds.select_checkpoint` picks into the model and
+    :meth:`record` says which and why. ``validation/mean_return`` goes to the SB3 logger.
+    """
+
+    def __init__(self, eval_env, eval_freq: int | None, seeds):
+        super().__init__(verbose=0)
+        from fo_envs.core.seeds import assert_role
+
+        bad_freq = (isinstance(eval_freq, bool) or not isinstance(eval_freq, (int, np.integer))
+                    or eval_freq <= 0)
+        if eval_freq is not None and bad_freq:
+            raise ValueError(f"eval_freq must be None or a positive integer (steps), got {eval_freq!r}")
+        self.seeds = [assert_role(s, "validation") for s in seeds]
+        if not self.seeds:
+            raise ValueError("ValidationCallback needs at least one validation seed")
+        self.eval_env = eval_env
+        self.eval_freq = None if eval_freq is None else int(eval_freq)
+        self.checkpoints: list[dict] = []  # step, returns, mean_return (JSON-ready)
+        self._weights: list[dict] = []
+
+    def _on_step(self) -> bool:
+        if self.eval_freq is not None:
+            previous = self.num_timesteps - self.training_env.num_envs
+            if self.num_timesteps // self.eval_freq > previous // self.eval_freq:
+                self.evaluate()
+        return True
+
+    def _on_training_end(self) -> None:
+        if not self.checkpoints or self.checkpoints[-1]["step"] != self.num_timesteps:
+            self.evaluate()
+
+    def evaluate(self) -> float:
+        import copy
+
+        returns = []
+        for seed in self.seeds:
+            obs, _ = self.eval_env.reset(seed=seed)
+            total, done = 0.0, False
+            while not done:
+                action, _ = self.model.predict(obs, deterministic=True)
+                obs, reward, terminated, truncated, _ = self.eval_env.step(action)
+                total += float(reward)
+                done = terminated or truncated
+            returns.append(total)
+        mean = float(np.mean(returns))
+        self.checkpoints.append({"step": int(self.num_timesteps), "mean_return": mean, "returns": returns})
+        self._weights.append(copy.deepcopy(self.model.policy.state_dict()))
+        self.logger.record("validation/mean_return", mean)
+        self.logger.record("validation/episodes", len(returns))
+        return mean
+
+    def selected_step(self) -> int:
+        from fo_envs.core.seeds import select_checkpoint
+
+        steps = [c["step"] for c in self.checkpoints]
+        return select_checkpoint(steps, [c["mean_return"] for c in self.checkpoints])
+
+    def restore_selected(self) -> int:
+        """Load the selected checkpoint's weights into the model; return its step."""
+        step = self.selected_step()
+        index = [c["step"] for c in self.checkpoints].index(step)
+        self.model.policy.load_state_dict(self._weights[index])
+        return step
+
+    def record(self) -> dict:
+        """The sidecar's ``validation`` entry: seeds, every checkpoint's returns, the choice and why."""
+        step = self.selected_step()
+        best = next(c for c in self.checkpoints if c["step"] == step)
+        last = self.checkpoints[-1]
+        why = (f"highest mean validation return ({best['mean_return']:.6g} over {len(self.seeds)} episodes) "
+               f"of {len(self.checkpoints)} checkpoints")
+        if step != last["step"]:
+            why += f"; the last one (step {last['step']}) had {last['mean_return']:.6g}"
+        return {
+            "seeds": self.seeds,
+            "eval_freq": self.eval_freq,
+            "rule": "fo_envs.core.seeds.select_checkpoint: highest mean validation return, the earliest "
+                    "checkpoint on a tie; the last checkpoint is a candidate",
+            "checkpoints": self.checkpoints,
+            "selected_step": step,
+            "why": why,
+        }

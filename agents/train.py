@@ -35,14 +35,26 @@ Why SAC by default
   = 0.25 s) keeps the critic's targets well conditioned; gamma near 1 with
   3120-step episodes would make the values large and slow to learn for no gain.
 
-Outputs, in ``out_dir``: ``<name>.zip`` (the SB3 model), ``<name>.json`` (the
-sidecar: algo, env_id, base, env_kwargs, steps, seed, command,
-hyperparameters, versions, wall time), ``progress.csv`` and ``log.txt`` (SB3
-logger: csv + stdout), ``monitor.csv`` (per-episode raw reward and length),
-``checkpoints/``, TensorBoard event files when ``tensorboard`` is installed (the
-``tensorboard`` extra; ``tensorboard --logdir <out_dir>``) and, with ``eval_freq``,
-``best_model.zip`` and ``evaluations.npz``. ``name`` is
-``<env name>_<base>_<algo>_seed<seed>``.
+Recipes: the defaults of a run (steps, base, env kwargs, reward scale, eval_freq and the
+hyperparameters) come from the env's entry in ``agents/hyperparams/<algo>.yml``
+(:mod:`agents.recipes`); arguments given to :func:`train` override them. The sidecar
+records the recipe file, the entry and its hash.
+
+Checkpoint selection (the rule in :mod:`fo_envs.core.seeds`): every ``eval_freq`` steps and
+at the end, the policy plays the validation episodes ``validation_seeds(validation_episodes)``
+deterministically (:class:`agents.callbacks.ValidationCallback`); the saved model is the
+checkpoint with the highest mean validation return, and the sidecar's ``validation`` entry
+lists every checkpoint's returns, the one selected and why. No test seed is ever used.
+
+Outputs, in ``out_dir``: ``<name>.zip`` (the full SB3 model of the selected checkpoint:
+policy, critics, optimisers; for resuming and inspection, git-ignored under results/),
+``<name>.policy.pt`` (the slim published model: the actor's weights and the spaces, what
+evaluation needs, loaded by ``baselines.policies.make_policy``), ``<name>.json`` (the
+sidecar: algo, env_id, base, env_kwargs, steps, seed, command, recipe, hyperparameters,
+validation, versions, wall time), ``progress.csv`` and ``log.txt`` (SB3 logger: csv +
+stdout), ``monitor.csv`` (per-episode raw reward and length) and TensorBoard event files when
+``tensorboard`` is installed (the ``tensorboard`` extra; ``tensorboard --logdir <out_dir>``).
+``name`` is ``<env name>_<base>_<algo>_seed<seed>``.
 
 Every ``log_every`` steps (default 1000) :class:`agents.callbacks.RewardLogCallback`
 logs the env's mean reward per step, the mean return of the episodes finished so far,
@@ -54,9 +66,11 @@ A run writes into a hidden staging folder beside ``out_dir``
 finished, so a failed or interrupted run leaves ``out_dir`` as it was (and no
 half-written folder that looks like a result); the staging folder is removed.
 
-Seeding: the model (torch, numpy, random), the env reset and the action space
-are seeded with ``seed``; torch runs with one thread (set in ``train``, recorded
-in the sidecar). SB3 does not promise bit-identical training across machines or
+Seeding: ``seed`` is a training seed (``fo_envs.core.seeds.TRAIN``, 0..9999): it seeds the
+model (torch, numpy, random) and the action space; the training env's resets start from
+``train_env_seed(seed, 0)`` (worker ``w`` of a vector env: ``train_env_seed(seed, w)``) and
+continue its own generator; torch runs with one thread (set in ``train``, recorded in the
+sidecar). SB3 does not promise bit-identical training across machines or
 library versions, only on the same setup.
 """
 
@@ -75,6 +89,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from baselines.policies import SLIM_FORMAT, SLIM_SUFFIX  # the slim file's loader lives there
 
 ALGOS = ("sac", "td3", "ppo")
 
@@ -154,8 +170,9 @@ def _check_inputs(env_id: str, algo: str, base: str | None, steps, seed, env_kwa
         )
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps <= 0:
         raise ValueError(f"steps must be a positive integer, got {steps!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    from fo_envs.core.seeds import assert_role
+
+    assert_role(seed, "train")  # the model seed of a run; env resets get train_env_seed(seed, worker)
     if eval_freq is not None and (
         isinstance(eval_freq, bool) or not isinstance(eval_freq, (int, np.integer)) or eval_freq <= 0
     ):
@@ -273,10 +290,12 @@ def _build_model(algo: str, env, hp: dict, seed: int):
 
 
 def reconstruct_command(env_id, algo, base, steps, seed, out_dir, eval_freq=None, env_kwargs=None,
-                        reward_scale=None) -> str:
-    """The ``fo-envs train`` line equivalent to a ``train(...)`` call."""
+                        reward_scale=None, recipe=None) -> str:
+    """The ``fo-envs train`` line equivalent to a ``train(...)`` call (every resolved value spelt out)."""
     parts = ["fo-envs", "train", env_id, "--algo", algo, "--base", base, "--steps", str(steps),
              "--seed", str(seed), "--out", str(out_dir)]
+    if recipe is not None:
+        parts += ["--recipe", str(recipe)]
     if eval_freq is not None:
         parts += ["--eval-freq", str(eval_freq)]
     if reward_scale is not None:
@@ -287,11 +306,43 @@ def reconstruct_command(env_id, algo, base, steps, seed, out_dir, eval_freq=None
     return shlex.join(parts)
 
 
+#: what the slim policy file drops, per SB3 policy class: everything evaluation does not use
+CRITIC_PREFIXES = {
+    "SACPolicy": ("critic.", "critic_target."),
+    "TD3Policy": ("critic.", "critic_target.", "actor_target."),
+    "ActorCriticPolicy": ("value_net.", "mlp_extractor.value_net.", "vf_features_extractor."),
+}
+
+
+def save_slim_policy(model, path: str | Path) -> Path:
+    """Write the part of ``model`` that evaluation needs: the policy's class and constructor
+    arguments (spaces, net sizes) and its weights without the critics (and TD3's target actor).
+
+    About a third of the full zip's policy and none of its optimiser states; the loader
+    (``baselines.policies.load_slim_policy``) rebuilds the policy class and loads these
+    weights, so its ``predict`` is SB3's own and equals ``model.predict`` exactly.
+    """
+    import torch
+
+    policy = model.policy
+    cls = type(policy)
+    if cls.__name__ not in CRITIC_PREFIXES:
+        known = ", ".join(CRITIC_PREFIXES)
+        raise ValueError(f"no slim format for SB3 policy class {cls.__name__}; known: {known}")
+    dropped = CRITIC_PREFIXES[cls.__name__]
+    state = {k: v.detach().clone() for k, v in policy.state_dict().items() if not k.startswith(dropped)}
+    path = Path(path)
+    torch.save({"format": SLIM_FORMAT, "policy_class": f"{cls.__module__}:{cls.__qualname__}",
+                "constructor": policy._get_constructor_parameters(), "state_dict": state,
+                "dropped": list(dropped)}, path)
+    return path
+
+
 def train(
     env_id: str,
     algo: str = "sac",
     base: str | None = None,
-    steps: int = 200_000,
+    steps: int | None = None,
     seed: int = 0,
     out_dir: str | Path = "runs/agents",
     env_kwargs: dict | None = None,
@@ -301,31 +352,35 @@ def train(
     reward_scale: float | None = None,
     log_every: int = 1000,
     callbacks: list | None = None,
+    recipe: str | Path | None = None,
+    validation_episodes: int | None = None,
 ) -> Path:
-    """Train a residual ``algo`` agent on ``base`` in ``env_id``; return the path of the saved ``.zip``.
+    """Train a residual ``algo`` agent in ``env_id``; return the path of the saved ``.zip``.
 
-    ``base`` (default: the env's default controller) is the classical controller under
-    the residual. ``env_kwargs`` are passed to ``gym.make`` (``controller=base`` and
-    ``action_mode="residual"`` are added; conflicting values raise ``ValueError``).
-    ``command`` is recorded in the sidecar (default: the equivalent ``fo-envs train``
-    line). ``eval_freq`` (steps) adds a deterministic evaluation episode every
-    ``eval_freq`` steps and keeps ``best_model.zip``. ``reward_scale`` overrides the
-    algorithm's default (100, sized for the SCARA's ~-3e-3 per-step reward): the learner
-    sees ``reward_scale * r``; pick it so that scaled per-step rewards are of order 0.1-1.
+    The defaults come from the env's entry in the ``algo`` recipe file (``recipe``, default
+    ``agents/hyperparams/<algo>.yml``): ``steps`` (the entry's ``n_timesteps``), ``base`` (the
+    classical controller under the residual; else the env's default controller),
+    ``eval_freq``, ``reward_scale`` and the hyperparameters. ``env_kwargs`` are merged over the
+    entry's and passed to ``gym.make`` (``controller=base`` and ``action_mode="residual"``
+    are added; conflicting values raise ``ValueError``). ``seed`` is a training seed (0..9999).
+    Validation (checkpoint selection) runs every ``eval_freq`` steps and at the end on
+    ``validation_seeds(validation_episodes)`` (default ``VALIDATION_EPISODES``, the published
+    rule); the saved model is the selected checkpoint. ``command`` is recorded in the sidecar
+    (default: the equivalent ``fo-envs train`` line). The learner sees ``reward_scale * r``.
     ``progress`` shows SB3's progress bar (it needs ``tqdm`` and ``rich``; without them the
     run goes on without a bar and says so in one line). ``log_every`` (steps) sets the
     cadence of the reward / ETA log. ``callbacks`` are extra SB3 callbacks, run after the
     built-in ones.
     """
     return train_model(env_id, algo, base, steps, seed, out_dir, env_kwargs, progress, command, eval_freq,
-                       reward_scale, log_every, callbacks)[1]
+                       reward_scale, log_every, callbacks, recipe, validation_episodes)[1]
 
 
 def train_model(
     env_id: str,
     algo: str = "sac",
     base: str | None = None,
-    steps: int = 200_000,
+    steps: int | None = None,
     seed: int = 0,
     out_dir: str | Path = "runs/agents",
     env_kwargs: dict | None = None,
@@ -335,28 +390,44 @@ def train_model(
     reward_scale: float | None = None,
     log_every: int = 1000,
     callbacks: list | None = None,
+    recipe: str | Path | None = None,
+    validation_episodes: int | None = None,
 ):
-    """As :func:`train`, but return ``(model, zip_path, sidecar)`` with the in-memory model."""
+    """As :func:`train`, but return ``(model, zip_path, sidecar)`` with the in-memory model (the selected
+    checkpoint)."""
+    from agents.recipes import load_recipe
+    from fo_envs.core.seeds import VALIDATION_EPISODES, train_env_seed, validation_seeds
+
     if reward_scale is not None and not (np.isfinite(reward_scale) and reward_scale > 0):
         raise ValueError(f"reward_scale must be finite and > 0, got {reward_scale!r}")
     if isinstance(log_every, bool) or not isinstance(log_every, (int, np.integer)) or log_every <= 0:
         raise ValueError(f"log_every must be a positive integer (steps), got {log_every!r}")
     algo = algo.lower() if isinstance(algo, str) else algo
-    base, full_kwargs = _check_inputs(env_id, algo, base, steps, seed, env_kwargs, eval_freq)
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
+    _env_spec(env_id)
+    rec = load_recipe(algo, env_id, recipe)
+    base = base if base is not None else rec.base
+    steps = steps if steps is not None else rec.n_timesteps
+    eval_freq = eval_freq if eval_freq is not None else rec.eval_freq
+    merged_kwargs = {**rec.env_kwargs, **(env_kwargs or {})}
+    base, full_kwargs = _check_inputs(env_id, algo, base, steps, seed, merged_kwargs, eval_freq)
+    n_val = VALIDATION_EPISODES if validation_episodes is None else validation_episodes
+    val_seeds = validation_seeds(n_val)
     steps, seed = int(steps), int(seed)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ValueError(f"out_dir {str(out)!r} exists and is not a folder; valid: a new or existing folder")
 
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.logger import configure
 
-    from agents.callbacks import RewardLogCallback
+    from agents.callbacks import RewardLogCallback, ValidationCallback
 
     torch.set_num_threads(TORCH_THREADS)
     name = model_name(env_id, algo, base, seed)
-    hp = dict(DEFAULT_HYPERPARAMETERS[algo])
+    hp = {**DEFAULT_HYPERPARAMETERS[algo], **rec.hyperparameters}
     if reward_scale is not None:
         hp["reward_scale"] = float(reward_scale)
     if progress and not _progress_bar_available():
@@ -370,24 +441,25 @@ def train_model(
     try:
         env = make_env(env_id, full_kwargs, str(stage / "monitor.csv"), hp["reward_scale"])
         model = _build_model(algo, env, hp, seed)
+        # SB3 seeded the env with the model seed; training episodes start from the run's own
+        # train_env seed instead (worker w of the VecEnv gets train_env_seed(seed, 0) + w)
+        model.env.seed(train_env_seed(seed, 0))
         model.set_logger(configure(str(stage), formats))
         print(f"training into {stage} (moved to {out} when the run has finished)"
               + ("; TensorBoard: tensorboard --logdir " + str(out) if "tensorboard" in formats else ""))
-        run_callbacks = [RewardLogCallback(log_every, hp["reward_scale"]),
-                         CheckpointCallback(save_freq=max(steps // 10, 1000),
-                                            save_path=str(stage / "checkpoints"), name_prefix=name)]
-        if eval_freq is not None:
-            eval_env = make_env(env_id, full_kwargs)
-            run_callbacks.append(EvalCallback(eval_env, eval_freq=eval_freq, n_eval_episodes=1,
-                                              deterministic=True, best_model_save_path=str(stage),
-                                              log_path=str(stage), verbose=1))
-        run_callbacks += list(callbacks or ())
+        eval_env = make_env(env_id, full_kwargs)
+        validation = ValidationCallback(eval_env, eval_freq, val_seeds)
+        run_callbacks = [RewardLogCallback(log_every, hp["reward_scale"]), validation, *(callbacks or ())]
         commit = _git_commit()
         t0 = time.time()
         model.learn(total_timesteps=steps, callback=CallbackList(run_callbacks), progress_bar=progress)
         wall = time.time() - t0
+        selected = validation.restore_selected()
+        print(f"selected the checkpoint at step {selected}: {validation.record()['why']}")
 
         model.save(stage / f"{name}.zip")
+        save_slim_policy(model, stage / f"{name}{SLIM_SUFFIX}")
+        default_recipe = recipe is None
         sidecar = {
             "name": name,
             "algo": algo,
@@ -396,15 +468,21 @@ def train_model(
             "env_kwargs": full_kwargs,
             "steps": steps,
             "seed": seed,
+            "train_env_seed": train_env_seed(seed, 0),
             "command": command if command is not None else reconstruct_command(
-                env_id, algo, base, steps, seed, out_dir, eval_freq, full_kwargs, reward_scale),
+                env_id, algo, base, steps, seed, out_dir, eval_freq, full_kwargs, hp["reward_scale"],
+                None if default_recipe else rec.file),
+            "recipe": rec.record(),
             "hyperparameters": {**hp, "policy": "MlpPolicy", "eval_freq": eval_freq},
+            "validation": validation.record(),
+            "selected_step": selected,
             "versions": _versions(),
             "git_commit": commit,
             "torch_threads": TORCH_THREADS,
             "wall_time_s": round(wall, 2),
             "steps_per_s": round(steps / wall, 2) if wall > 0 else None,
             "model": f"{name}.zip",
+            "policy": f"{name}{SLIM_SUFFIX}",
         }
         (stage / f"{name}.json").write_text(json.dumps(sidecar, indent=2, default=str) + "\n")
     except BaseException:  # an error or Ctrl-C: nothing of this run stays behind

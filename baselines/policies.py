@@ -175,9 +175,10 @@ class AgentPolicy:
 
 # ---- models -------------------------------------------------------------------------
 def model_file(name_or_path: str | Path) -> Path | None:
-    """The SB3 zip ``name_or_path`` refers to (``.zip`` optional), or None if it is not a model."""
+    """The SB3 zip ``name_or_path`` refers to (``.zip`` optional), or the slim policy file
+    ``<model>.policy.pt`` itself; None if it is not a model."""
     p = Path(name_or_path)
-    if p.suffix == ".zip":
+    if p.suffix == ".zip" or p.name.endswith(SLIM_SUFFIX):
         return p
     if p.with_name(p.name + ".zip").is_file():
         return p.with_name(p.name + ".zip")
@@ -188,6 +189,8 @@ def sidecar_path(model_path: str | Path) -> Path:
     """``<model>.json`` beside ``<model>.zip`` (``<model>.zip.json`` is accepted too)."""
     p = Path(model_path)
     candidates = [p.with_suffix(".json"), p.with_name(p.name + ".json")]
+    if p.name.endswith(SLIM_SUFFIX):  # <model>.policy.pt -> <model>.json
+        candidates.insert(0, p.with_name(p.name[: -len(SLIM_SUFFIX)] + ".json"))
     for c in candidates:
         if c.is_file():
             return c
@@ -246,6 +249,46 @@ def load_model(path: str | Path, sidecar: dict[str, Any] | None = None):
     )
 
 
+#: a slim published model (``agents.train.save_slim_policy``): the policy without its critics
+SLIM_SUFFIX = ".policy.pt"
+SLIM_FORMAT = "fo-envs slim SB3 policy v1"
+
+
+def load_slim_policy(path: str | Path, device: str = "cpu"):
+    """The SB3 policy of a slim file, ready for ``predict`` (eval mode).
+
+    The file holds the policy's class (an SB3 or sb3-contrib one), its constructor arguments
+    and its weights without the critics; the class is rebuilt and the weights loaded, so
+    ``predict`` is SB3's own and equals the full model's ``predict`` exactly. Any missing
+    weight that is not one the file says it dropped is an error.
+    """
+    import importlib
+
+    try:
+        import torch
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise ImportError("loading a trained policy needs torch: pip install 'fo-envs[train]'") from exc
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"policy file {path} does not exist")
+    # SB3's own files are pickles too (BasePolicy.load uses weights_only=False): the spaces and classes
+    saved = torch.load(path, map_location=device, weights_only=False)
+    if not isinstance(saved, dict) or saved.get("format") != SLIM_FORMAT:
+        raise ValueError(f"{path} is not a slim policy file (format {SLIM_FORMAT!r}, from agents.train)")
+    module, _, qualname = saved["policy_class"].partition(":")
+    if module.split(".")[0] not in ("stable_baselines3", "sb3_contrib"):
+        raise ValueError(f"{path}: policy class {saved['policy_class']!r} is not an SB3 or sb3-contrib one")
+    policy = getattr(importlib.import_module(module), qualname)(**saved["constructor"])
+    missing, unexpected = policy.load_state_dict(saved["state_dict"], strict=False)
+    dropped = tuple(saved["dropped"])
+    bad = [k for k in missing if not k.startswith(dropped)]
+    if bad or unexpected:
+        raise ValueError(f"{path}: weights do not fit {qualname}: missing {bad}, unexpected {unexpected}")
+    policy.to(device)
+    policy.set_training_mode(False)
+    return policy
+
+
 def _check_model_env(policy: AgentPolicy, env) -> None:
     model = policy.model
     for what in ("observation_space", "action_space"):
@@ -286,7 +329,8 @@ def make_policy(name_or_path: str | Path, env, *, seed: int | None = 0):
         if not path.is_file():
             raise ValueError(f"model file {path} does not exist")
         sidecar = load_sidecar(path)
-        policy = AgentPolicy(load_model(path, sidecar), path, sidecar)
+        slim = path.name.endswith(SLIM_SUFFIX)
+        policy = AgentPolicy(load_slim_policy(path) if slim else load_model(path, sidecar), path, sidecar)
         _check_model_env(policy, env)
         return policy
     raise ValueError(

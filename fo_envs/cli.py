@@ -6,7 +6,8 @@
     fo-envs eval ENV_ID --policy NAME_OR_PATH [--episodes N] [--seed S] [--out DIR]
                  [--env-kwarg key=value ...]
     fo-envs leaderboard DIR [--plot]
-    fo-envs train ENV_ID [--algo sac|td3|ppo] [--base NAME] [--steps N] [--seed S] [--out DIR]
+    fo-envs train ENV_ID [--algo sac|td3|ppo] [--recipe FILE] [--base NAME] [--steps N]
+                 [--seed S | --seeds K ... [--jobs N]] [--out DIR]
     fo-envs reproduce SCENARIO [--json] [--out DIR] [--quick]
     fo-envs bench [ENV_ID] [--steps N] [--json]
 
@@ -136,29 +137,42 @@ def cmd_leaderboard(args, parser) -> int:
 def cmd_train(args, parser) -> int:
     _check_env_id(parser, args.env_id)
     spec = ENVS[args.env_id]
-    base = args.base or spec.default_controller
-    if base not in spec.controllers:
-        parser.error(f"unknown --base {base!r} for {args.env_id}; valid: {', '.join(spec.controllers)}")
-    if args.steps < 1:
+    if args.base is not None and args.base not in spec.controllers:
+        parser.error(f"unknown --base {args.base!r} for {args.env_id}; valid: {', '.join(spec.controllers)}")
+    if args.steps is not None and args.steps < 1:
         parser.error(f"--steps must be >= 1, got {args.steps}")
     if args.eval_freq is not None and args.eval_freq < 1:
         parser.error(f"--eval-freq must be >= 1, got {args.eval_freq}")
     if args.log_every < 1:
         parser.error(f"--log-every must be >= 1, got {args.log_every}")
+    if args.jobs < 1:
+        parser.error(f"--jobs must be >= 1, got {args.jobs}")
     try:
+        from agents.multiseed import train_seeds
+        from agents.recipes import load_recipe
         from agents.train import train
     except ImportError as exc:
         print(f"{PROG} train: training needs the agents package and stable-baselines3 "
               f"(pip install -e '.[train]'): {exc}", file=sys.stderr)
         return 1
-    extra = {} if args.eval_freq is None else {"eval_freq": args.eval_freq}
-    if args.reward_scale is not None:
-        extra["reward_scale"] = args.reward_scale
+    try:
+        recipe = load_recipe(args.algo, args.env_id, args.recipe)  # a bad recipe is a usage error
+    except ValueError as exc:
+        parser.error(str(exc))
+    # the flags given override the recipe's values; base and steps are resolved here, for the log
+    base = args.base or recipe.base or spec.default_controller
+    steps = args.steps if args.steps is not None else recipe.n_timesteps
+    extra = {"eval_freq": args.eval_freq, "reward_scale": args.reward_scale, "recipe": args.recipe}
+    extra = {"base": base, "steps": steps, **{k: v for k, v in extra.items() if v is not None}}
     kwargs = _env_kwargs(parser, args.env_kwarg) or None
     try:
-        path = train(args.env_id, algo=args.algo, base=base, steps=args.steps, seed=args.seed,
-                     out_dir=args.out, env_kwargs=kwargs, progress=True, command=args.command_line,
-                     log_every=args.log_every, **extra)
+        if args.seeds is not None:
+            results = train_seeds(args.env_id, algo=args.algo, seeds=args.seeds, jobs=args.jobs,
+                                  out_root=args.out, env_kwargs=kwargs, log_every=args.log_every,
+                                  command=args.command_line, **extra)
+            return 0 if all(r["status"] == "ok" for r in results) else 1
+        path = train(args.env_id, algo=args.algo, seed=args.seed, out_dir=args.out, env_kwargs=kwargs,
+                     progress=True, command=args.command_line, log_every=args.log_every, **extra)
     except ValueError as exc:
         parser.error(str(exc))
     except KeyboardInterrupt:  # train() has removed what the run wrote
@@ -227,25 +241,39 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", action="store_true", help="write DIR/leaderboard_<env>.png")
     p.set_defaults(func=cmd_leaderboard, subparser=p)
 
-    p = sub.add_parser("train", help="train a residual agent (Stable-Baselines3)")
+    p = sub.add_parser("train", help="train a residual agent (Stable-Baselines3) from its recipe",
+                       description="Train a residual agent. The defaults come from the env's entry in the "
+                                   "recipe file agents/hyperparams/<algo>.yml; flags given override them.")
     p.add_argument("env_id", metavar="ENV_ID", help=f"one of: {ids}")
     p.add_argument("--algo", choices=ALGOS, default="sac", help="default: %(default)s")
+    p.add_argument("--recipe", default=None, metavar="FILE",
+                   help="recipe file in rl-zoo3's format (default: agents/hyperparams/<algo>.yml)")
     p.add_argument("--base", default=None, metavar="NAME",
-                   help="classical controller under the residual (default: the env's default, see `list`)")
-    p.add_argument("--steps", type=int, default=200_000,
-                   help="environment steps to train for (default: %(default)s)")
-    p.add_argument("--seed", type=int, default=0,
-                   help="seed of the model, env and actions (default: %(default)s)")
+                   help="classical controller under the residual (default: the recipe's, else the env's "
+                        "default, see `list`)")
+    p.add_argument("--steps", type=int, default=None,
+                   help="environment steps to train for (default: the recipe's n_timesteps)")
+    seeds = p.add_mutually_exclusive_group()
+    seeds.add_argument("--seed", type=int, default=0,
+                       help="training seed 0..9999 of the model; env resets use its own training-env seeds "
+                            "(default: %(default)s)")
+    seeds.add_argument("--seeds", type=int, nargs="+", default=None, metavar="K",
+                       help="several training seeds: each trains into OUT/<env name>/<algo>/seed<K>/ "
+                            "(default: one run, --seed)")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="with --seeds: runs at once, one process each (default: %(default)s)")
     p.add_argument("--out", default="runs/agents", metavar="DIR", help="default: runs/agents")
     p.add_argument("--eval-freq", type=int, default=None, metavar="STEPS",
-                   help="evaluate every STEPS steps and keep best_model.zip (default: no evaluation)")
+                   help="validate every STEPS steps and at the end; the saved model is the best checkpoint "
+                        "on the validation seeds (default: the recipe's eval_freq)")
     p.add_argument("--log-every", type=int, default=1000, metavar="STEPS",
                    help="log the mean reward per step, the mean episode return and the ETA every STEPS "
                         "steps (default: %(default)s)")
     p.add_argument("--env-kwarg", action="append", metavar="KEY=VALUE",
-                   help="env keyword argument for training (recorded in the model's sidecar), repeatable")
+                   help="env keyword argument for training, over the recipe's env_kwargs (recorded in the "
+                        "model's sidecar), repeatable")
     p.add_argument("--reward-scale", type=float, default=None, metavar="X",
-                   help="the learner sees X * reward (default: the algorithm's, 100)")
+                   help="the learner sees X * reward (default: the recipe's reward_scale)")
     p.set_defaults(func=cmd_train, subparser=p)
 
     p = sub.add_parser("reproduce", help="run a paper's case; its numbers beside ours")

@@ -61,9 +61,10 @@ def test_weak_vacuum_loses_the_object_and_ends_the_episode():
 def test_default_is_deterministic_and_randomization_changes_mass():
     a, b = VacuumGripperGraspEnv(), VacuumGripperGraspEnv(randomize_mass=0.2)
     a.reset(seed=1)
-    m0 = a.problem.grasp.mass
+    m0 = a.sim.grasp.mass
     b.reset(seed=1)
-    assert m0 == 5.0 and b.problem.grasp.mass != 5.0
+    assert m0 == 5.0 and b.sim.grasp.mass != 5.0
+    assert b.problem.grasp.mass == 5.0  # the controller's model stays the nominal object
 
 
 @pytest.mark.parametrize("kwargs,match", [
@@ -165,3 +166,114 @@ def test_trapezoid_case_baseline_holds():
     m = env.classical_episode()
     assert env.problem.grasp.n_cups == 6 and env.problem.grasp.name == "trapezoid (wrap)"
     assert not m["lost"] and not m["diverged"] and m["peak_mvf"] <= 34.0 and m["slip_distance"] < 2e-3
+
+
+# ---- the benchmark task (issue 13); episodes are ~1 s each: few of them ---------------------
+def _run(env, seed=0, action=None):
+    obs, info = env.reset(seed=seed)
+    out, infos = [obs], [info]
+    while True:
+        obs, _, term, trunc, step_info = env.step(np.zeros(2) if action is None else action)
+        out.append(obs)
+        infos.append(step_info)
+        if term or trunc:
+            return np.array(out), infos
+
+
+def test_paper_task_is_the_default_episode():
+    a, _ = _run(VacuumGripperGraspEnv(duration=0.6))
+    b, infos = _run(VacuumGripperGraspEnv(duration=0.6, task="paper", action_delay=0))
+    np.testing.assert_array_equal(a, b)
+    assert infos[0]["conditions"] == {} and infos[-1]["metrics"]["cost"] == 0  # the box is kept
+
+
+def test_benchmark_conditions_follow_the_seed_and_stay_in_range():
+    from fo_envs.envs.vacuum.env import BENCHMARK_RANGES, BENCHMARK_THETA_F_DEG
+
+    env = VacuumGripperGraspEnv(task="benchmark")
+    _, info = env.reset(seed=7)
+    # drawn from the seed's generator first thing in reset
+    assert info["conditions"] == env._scenario_sample_task(np.random.default_rng(7))
+    draws = [env._scenario_sample_task(np.random.default_rng(s)) for s in range(200)]
+    assert len({tuple(sorted(c.items())) for c in draws}) == 200
+    for c in draws:
+        assert 0.8 * 5.0 <= c["mass"] <= 1.2 * 5.0 and BENCHMARK_RANGES["mu"][0] <= c["mu"] <= 0.8
+        assert c["theta_f_deg"] in BENCHMARK_THETA_F_DEG
+    assert {c["theta_f_deg"] for c in draws} == set(BENCHMARK_THETA_F_DEG)
+    prism = VacuumGripperGraspEnv(case="prism", grasp_location=5, task="benchmark")
+    assert set(prism._scenario_sample_task(np.random.default_rng(0))) == {"mass", "mu"}  # fixed path
+
+
+def test_benchmark_applies_the_object_and_the_target_then_restores_them():
+    paper = VacuumGripperGraspEnv()
+    env = VacuumGripperGraspEnv(task="benchmark")
+    env._scenario_sample_task = lambda rng: {"mass": 6.0, "mu": 0.5, "theta_f_deg": 60.0}
+    env.reset(seed=0)
+    obj = env.mj_model.body("object").id
+    assert env.mj_model.body_mass[obj] == 6.0 and env.mj_model.geom_friction[0, 0] == 0.5
+    assert env.theta_f == pytest.approx(np.radians(60.0)) and env.move_time < paper.move_time
+    assert env.problem.grasp.mass == 5.0 and env.object_problem.grasp.mass == 6.0
+    env._scenario_sample_task = lambda rng: {"mass": 5.0, "mu": 0.6, "theta_f_deg": 90.0}
+    env.reset(seed=0)
+    for name in ("body_mass", "body_inertia", "geom_friction"):
+        np.testing.assert_array_equal(getattr(env.mj_model, name), getattr(paper.mj_model, name))
+    assert env.move_time == paper.move_time and env.object_problem is env.problem
+
+
+def test_observation_carries_no_hidden_object_parameter():
+    """The object's mass and friction are not in the observation: two objects differ in it only
+    through what the simulation does to them (the model's MVF is the nominal object's)."""
+    env = VacuumGripperGraspEnv(task="benchmark")
+    obs = []
+    for mass, mu in ((4.2, 0.75), (5.9, 0.46)):
+        c = {"mass": mass, "mu": mu, "theta_f_deg": 90.0}
+        env._scenario_sample_task = lambda rng, c=c: c
+        o, _ = env.reset(seed=0)
+        o1, *_ = env.step(np.zeros(2))
+        assert o.shape == env.observation_space.shape == (12,)
+        obs.append((o, o1))
+    np.testing.assert_array_equal(obs[0][0], obs[1][0])
+    # after a step the measured state differs a little (the servo carries another mass), but the
+    # MVF entries stay those of the controller's nominal object (the real ones differ by 40 %)
+    np.testing.assert_allclose(obs[0][1][[4, 5, 6, 10, 11]], obs[1][1][[4, 5, 6, 10, 11]], atol=1e-4)
+
+
+def test_cost_terms_fire_when_the_vacuum_is_off():
+    env = VacuumGripperGraspEnv(action_mode="direct")
+    _, infos = _run(env, action=np.array([0.0, 0.0]))  # no acceleration, no vacuum: the box falls
+    costs = [i["cost_terms"] for i in infos[1:]]
+    assert infos[-1]["lost"] and costs[-1]["dropped"] == 1.0
+    assert sum(c["dropped"] for c in costs) == 1.0  # the step it is lost on (the episode ends there)
+    assert any(c["seal_lost"] for c in costs) and infos[-1]["metrics"]["violated"] is True
+
+
+def test_action_delay_changes_the_episode():
+    a, _ = _run(VacuumGripperGraspEnv(duration=0.6), action=np.array([0.5, 0.0]))
+    b, _ = _run(VacuumGripperGraspEnv(duration=0.6, action_delay=1), action=np.array([0.5, 0.0]))
+    assert a.shape == b.shape and not np.allclose(a, b)
+
+
+def test_sensor_noise_reaches_the_controller_not_the_conditions():
+    quiet = VacuumGripperGraspEnv(task="benchmark", duration=0.6)
+    noisy = VacuumGripperGraspEnv(task="benchmark", duration=0.6, sensor_noise_std=1e-3)
+    a, ia = _run(quiet, seed=2)
+    b, ib = _run(noisy, seed=2)
+    assert ia[0]["conditions"] == ib[0]["conditions"] and not np.allclose(a, b)
+    with pytest.raises(ValueError, match="sensor_noise_std"):
+        VacuumGripperGraspEnv(sensor_noise_std=-1.0)
+
+
+def test_check_env_on_the_benchmark_task():
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(VacuumGripperGraspEnv(task="benchmark", duration=0.7), skip_render_check=True)
+
+
+@pytest.mark.slow
+def test_classical_controller_does_not_diverge_on_the_test_seeds():
+    from fo_envs.core.seeds import test_seeds
+
+    env = VacuumGripperGraspEnv(task="benchmark")
+    results = [env.classical_episode(seed) for seed in test_seeds(20)]
+    assert not any(m["diverged"] and not m["lost"] for m in results)  # terminated only by a drop
+    assert sum(m["lost"] for m in results) <= 4  # the baseline keeps the object in most episodes

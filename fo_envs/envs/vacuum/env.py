@@ -37,7 +37,7 @@ GRASP_LOCATIONS = (1, 2, 3, 4, 5)
 DEFAULT_DURATION = {"box": 1.2, "trapezoid": 1.2, "sphere": 1.2, "prism": 4.0}  # s: the carry, then the hold
 #: task="benchmark": the object's mass as a factor of the nominal, and its friction coefficient
 #: (both hidden from the controller, which plans for the nominal object); docs/vacuum.md
-BENCHMARK_RANGES = {"mass_factor": (0.85, 1.15), "mu": (0.5, 0.8)}
+BENCHMARK_RANGES = {"mass_factor": (0.8, 1.2), "mu": (0.45, 0.8)}
 #: the planar cases' target angles (deg, one drawn per episode; the baseline replans T* for it)
 BENCHMARK_THETA_F_DEG = (60.0, 75.0, 90.0, 105.0, 120.0)
 GOAL_BAND = np.radians(1.0)  # rad: settled within 1 degree of the goal

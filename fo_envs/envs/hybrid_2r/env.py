@@ -117,10 +117,36 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
     ``contact = -contact_penalty Ts`` while F_c = 0 (contact lost), ``force_peak =
     -force_penalty (F_c / force_limit - 1) Ts`` while F_c > force_limit.
 
+    ## Arguments (the task; the others are in docs/hybrid_2r.md)
+
+    * ``task``: ``"paper"`` (default, the episode above) or ``"benchmark"`` (conditions drawn
+      at ``reset(seed=...)``, below).
+    * ``action_delay``: control periods (1 ms each) between a command and its application (0).
+    * ``sensor_noise_std``: Gaussian noise (rad) on the link angles the controller measures (0).
+
+    ## Starting State
+
+    At rest at the operating point {1, 1} m, pushing the surface with the preload (1 N).
+    ``task="benchmark"`` draws, per episode (``BENCHMARK_RANGES``, ``BENCHMARK_PULSE``): the
+    surface's K (10-200 N/m, log-uniform), B (0.5-2 N s/m), M (1e-4 to 1e-2 kg, log-uniform),
+    its offset from where the controller expects it (+-2 mm along the normal: the start force is
+    preload - K offset), the pulse of the ``pulse`` kind (sign, 1-4 mm or 0.05-0.3 N, start
+    0.05-0.5 s, length 0.3-1.2 s) and, with ``joint_model="backlash"``, the clearance h
+    (0.9e-4 to 3.6e-4 rad). The observation has the references and the measurements, never
+    these parameters. Ranges suit the default 2 s ``duration``.
+
+    ## Episode End
+
+    Truncated at ``duration`` (2 s); terminated only if the simulation diverges. Losing contact
+    does not end it. Each step's ``info["cost"]``: ``contact_lost`` (F_c = 0) plus
+    ``force_limit`` (F_c > ``force_limit``); the episode's metrics sum them.
+
     ## Version History
 
     * v0: initial version. Before any release, the defaults residual_scale (20 -> 1000 N)
       and contact_penalty (10 -> 1000 per second) changed; classical episodes did not.
+    * v0: task, action_delay and info['cost'] added (sensor_noise_std was there); the default
+      (paper) episode is unchanged.
     """
 
     def __init__(

@@ -95,9 +95,35 @@ class VacuumGripperGraspEnv(ControlledEnv, EzPickle):
     ``vacuum = -effort_weight (F_v / capacity)^2 dt``, ``loss = -loss_penalty`` on the step
     the object is lost (slipped ``slip_limit`` or every seal gone); the episode then ends.
 
+    ## Arguments (the task; the others are in docs/vacuum.md)
+
+    * ``task``: ``"paper"`` (default, the paper's case) or ``"benchmark"`` (below).
+    * ``action_delay``: control periods (10 ms each) between a command and its application (0).
+    * ``sensor_noise_std``: Gaussian noise on the joint positions the controller measures (rad;
+      the prism's reach in m), in the observation's theta and e_theta too (0).
+
+    ## Starting State
+
+    The object held at rest, every cup sealed, the gripper at theta = 0. ``task="benchmark"``
+    draws per episode (``BENCHMARK_RANGES``): the object's mass (0.8-1.2 x the nominal) and
+    friction (0.45-0.8), both hidden (the baseline and the observation's MVF use the nominal
+    object), and, for the planar cases, the target angle (``BENCHMARK_THETA_F_DEG``: 60-120
+    degrees in 15-degree steps), for which the baseline replans its T*. The case, the cup and
+    the grasp location rebuild the model: keyword arguments only.
+
+    ## Episode End
+
+    Truncated at ``duration``; terminated when the object is lost. Each step's
+    ``info["cost"]``: ``dropped`` (the step the object is lost) plus ``seal_lost`` (some cup
+    off the face); the episode's metrics sum them.
+
     ## Version History
 
     * v0: initial version.
+    * v0: task, action_delay, sensor_noise_std and info['cost'] added; the default (paper)
+      episode is unchanged. With ``randomize_mass``/``randomize_mu`` the observation's MVF is
+      now the controller's nominal model's (it showed the hidden object); the metrics' MVF is
+      the real object's.
     """
 
     def __init__(

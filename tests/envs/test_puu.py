@@ -375,3 +375,11 @@ def test_classical_controllers_hold_on_the_benchmark_test_episodes(ctrl):
         m = env.classical_episode(seed)
         assert not m["diverged"] and m["cost"] == 0, seed
         assert m["e_max"] < 0.02, seed  # the paper's case A at 0.5 s peaks at 8-12 mm
+
+
+def test_pickle_keeps_the_benchmark_keywords():
+    """EzPickle rebuilds from the constructor's arguments in order: the new ones must be among them."""
+    import pickle
+
+    env = pickle.loads(pickle.dumps(PuuContactEnv(task="benchmark", action_delay=2, sensor_noise_std=1e-5)))
+    assert (env.task, env.action_delay, env.sensor_noise_std) == ("benchmark", 2, 1e-5)

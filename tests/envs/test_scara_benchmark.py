@@ -169,3 +169,12 @@ def test_classical_controllers_hold_on_the_test_episodes(controller):
         m = env.classical_episode(seed)
         assert not m["diverged"] and m["cost"] == 0, seed
         assert m["e_max"] < 5e-3, seed  # the paper's case (3.1-3.3 mm) is the hardest motion
+
+
+def test_pickle_keeps_the_new_keywords():
+    """EzPickle rebuilds from the constructor's arguments in order: the new ones must be among them."""
+    import pickle
+
+    env = ScaraTrackingEnv(task="benchmark", action_delay=2, sensor_noise_std=1e-5)
+    env = pickle.loads(pickle.dumps(env))
+    assert (env.task, env.action_delay, env.sensor_noise_std) == ("benchmark", 2, 1e-5)

@@ -90,8 +90,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from baselines.policies import SLIM_FORMAT, SLIM_SUFFIX  # the slim file's loader lives there
-
 ALGOS = ("sac", "td3", "ppo")
 
 #: hyperparameters per algorithm; the keys that are not SB3 constructor arguments are
@@ -324,6 +322,8 @@ def save_slim_policy(model, path: str | Path) -> Path:
     """
     import torch
 
+    from baselines.policies import SLIM_FORMAT  # the slim file's loader lives there
+
     policy = model.policy
     cls = type(policy)
     if cls.__name__ not in CRITIC_PREFIXES:
@@ -456,6 +456,8 @@ def train_model(
         wall = time.time() - t0
         selected = validation.restore_selected()
         print(f"selected the checkpoint at step {selected}: {validation.record()['why']}")
+
+        from baselines.policies import SLIM_SUFFIX
 
         model.save(stage / f"{name}.zip")
         save_slim_policy(model, stage / f"{name}{SLIM_SUFFIX}")

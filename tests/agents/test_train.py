@@ -39,7 +39,7 @@ def _rollout_obs(n=300, seed=0):
 def trained(tmp_path_factory):
     out = tmp_path_factory.mktemp("agent")
     model, path, sidecar = train_model(ENV_ID, algo="sac", base="kdhd", steps=2500, seed=0, out_dir=out,
-                                       progress=False, command="pytest short run")
+                                       progress=False, command="pytest short run", validation_episodes=1)
     return model, path, sidecar
 
 
@@ -77,14 +77,15 @@ def test_reload_gives_identical_finite_bounded_actions(trained):
 
 def test_policy_starts_near_zero_residual(tmp_path):
     # steps below learning_starts: no gradient step, so this is the initial policy
-    model, _, _ = train_model(ENV_ID, steps=200, seed=1, out_dir=tmp_path, progress=False)
+    model, _, _ = train_model(ENV_ID, steps=200, seed=1, out_dir=tmp_path, progress=False,
+                              validation_episodes=1)
     a, _ = model.predict(_rollout_obs(100), deterministic=True)
     assert np.abs(a).max() < 0.05
 
 
 def test_train_returns_path_and_is_seeded(tmp_path):
-    p1 = train(ENV_ID, steps=1100, seed=3, out_dir=tmp_path / "a", progress=False)
-    p2 = train(ENV_ID, steps=1100, seed=3, out_dir=tmp_path / "b", progress=False)
+    p1 = train(ENV_ID, steps=1100, seed=3, out_dir=tmp_path / "a", progress=False, validation_episodes=1)
+    p2 = train(ENV_ID, steps=1100, seed=3, out_dir=tmp_path / "b", progress=False, validation_episodes=1)
     assert p1.name == p2.name == "ScaraTracking-v0_kdhd_sac_seed3.zip"
     side = json.loads(p1.with_suffix(".json").read_text())
     assert side["command"].startswith("fo-envs train fo_envs/ScaraTracking-v0 --algo sac --base kdhd")

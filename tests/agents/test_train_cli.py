@@ -67,5 +67,6 @@ def test_readme_train_line_then_eval(tmp_path):
     row = json.loads(line)
     assert row["policy"] == f"runs/agents/{NAME}.zip" and row["policy_kind"] == "agent"
     assert row["controller"] == "kdhd" and row["action_mode"] == "residual"
-    assert row["length"] == 3120 and not row["diverged"] and math.isfinite(row["reward"])
+    # the recipe trains on task="benchmark", whose episode lengths vary
+    assert row["length"] > 0 and not row["diverged"] and math.isfinite(row["reward"])
     assert f"runs/agents/{NAME}.zip" in proc.stdout

@@ -102,6 +102,8 @@ def test_pickles_with_keywords():
     env = InertialAxisEnv(controller="pdd", gain_set=2, step=0.7)
     clone = pickle.loads(pickle.dumps(env))
     assert (clone.gain_set, clone.step_amplitude) == (2, 0.7)
+    bench = pickle.loads(pickle.dumps(InertialAxisEnv(task="benchmark", action_delay=2)))
+    assert (bench.task, bench.action_delay) == ("benchmark", 2)
 
 
 @pytest.mark.parametrize("kwargs, match", [

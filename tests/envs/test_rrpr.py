@@ -1,6 +1,8 @@
 """RRPR SCARA (Bruzzone & Bozzini, Table II): model vs MuJoCo, the ISO path, the env, the
 benchmark task, the actuator delay and the cost."""
 
+import pickle
+
 import mujoco
 import numpy as np
 import pytest
@@ -306,6 +308,11 @@ def test_action_delay_changes_the_episode():
 
 def test_check_env_benchmark():
     check_env(ScaraIsoPathEnv(task="benchmark"), skip_render_check=True)
+
+
+def test_benchmark_keywords_pickle():
+    clone = pickle.loads(pickle.dumps(ScaraIsoPathEnv(task="benchmark", action_delay=2, speed=0.3)))
+    assert (clone.task, clone.action_delay, clone._paper_path.speed) == ("benchmark", 2, 0.3)
 
 
 @pytest.mark.slow

@@ -315,3 +315,12 @@ def test_classical_controllers_do_not_diverge_on_the_test_seeds(controller):
     env = HybridForce2REnv(controller=controller, task="benchmark")
     for seed in test_seeds(20):
         assert not env.classical_episode(seed)["diverged"], seed
+
+
+def test_pickle_keeps_the_task_options():
+    import pickle
+
+    env = HybridForce2REnv(task="benchmark", action_delay=2, sensor_noise_std=1e-5, joint_model="backlash")
+    copy = pickle.loads(pickle.dumps(env))
+    assert (copy.task, copy.action_delay, copy.sensor_noise_std, copy.joint_model) == (
+        "benchmark", 2, 1e-5, "backlash")

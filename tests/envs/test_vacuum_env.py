@@ -277,3 +277,11 @@ def test_classical_controller_does_not_diverge_on_the_test_seeds():
     results = [env.classical_episode(seed) for seed in test_seeds(20)]
     assert not any(m["diverged"] and not m["lost"] for m in results)  # terminated only by a drop
     assert sum(m["lost"] for m in results) <= 4  # the baseline keeps the object in most episodes
+
+
+def test_pickle_keeps_the_task_options():
+    import pickle
+
+    env = VacuumGripperGraspEnv(task="benchmark", action_delay=2, sensor_noise_std=1e-4)
+    copy = pickle.loads(pickle.dumps(env))
+    assert (copy.task, copy.action_delay, copy.sensor_noise_std) == ("benchmark", 2, 1e-4)

@@ -39,7 +39,7 @@ BENCHMARK_AMPLITUDE_DEG = (-45.0, -15.0)
 BENCHMARK_T_MOVE = (5.0, 12.0)
 #: the patient's foot mass (kg), uniform around Section 5's 1 kg; the device plans with 1 kg
 BENCHMARK_FOOT_MASS = (0.8, 1.3)
-#: the ankle's passive stiffness (N m/rad), uniform; the device plans with ``ankle_stiffness``
+#: the ankle's passive stiffness beyond ``ankle_stiffness`` (N m/rad, which the device plans with), uniform
 BENCHMARK_STIFFNESS = (0.0, 0.1)
 #: passive mode: the muscles' residual tone about y (N m), uniform
 BENCHMARK_TONE = (-0.2, 0.2)
@@ -171,14 +171,14 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
     planned tensions. ``task="paper"`` (default): the keywords' exercise and patient (the paper's
     0 to -40 deg in 8 s). ``task="benchmark"`` draws at ``reset(seed=...)`` (``info["conditions"]``,
     docs/ankle.md): the end angle phi uniform in [-45, -15] deg, the move time in [5, 12] s (then
-    held ``t_hold``), and the patient: foot mass in [0.8, 1.3] kg, passive ankle stiffness in
-    [0, 0.1] N m/rad, a tremor of [0, 0.05] N m at [4, 8] Hz about y and, by mode, a muscle tone
-    of [-0.2, 0.2] N m (passive), a push of 0.6-1.4 times the prescribed resistance (resistive) or
-    an intent gain of [2.5, 10] N m/rad (cooperative); a ``patient`` given by keyword is kept
-    instead of these moments (the PettingZoo patient agent is the muscles). The device keeps
-    planning with its model (1 kg foot, ``ankle_stiffness``, the prescribed resistance); the
-    observation holds the reference and the measurements, not these parameters. The episode
-    then lasts t_move + t_hold.
+    held ``t_hold``), and the patient: foot mass in [0.8, 1.3] kg, passive ankle stiffness
+    [0, 0.1] N m/rad above ``ankle_stiffness``, a tremor of [0, 0.05] N m at [4, 8] Hz about y
+    and, by mode, a muscle tone of [-0.2, 0.2] N m (passive), a push of 0.6-1.4 times the
+    prescribed resistance (resistive) or an intent gain of [2.5, 10] N m/rad (cooperative); a
+    ``patient`` given by keyword is kept instead of these moments (the PettingZoo patient agent
+    is the muscles). The device keeps planning with its model (1 kg foot, ``ankle_stiffness``,
+    the prescribed resistance); the observation holds the reference and the measurements, not
+    these parameters. The episode then lasts t_move + t_hold.
 
     ## Episode End
 
@@ -387,7 +387,8 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
         ``task_conditions``, or the keywords' case when there are none; returns (mass, stiffness)."""
         c = self.task_conditions
         mass0, inertia0, k0 = self._plant_default
-        mass, k = (c["foot_mass"], c["ankle_stiffness"]) if c else (mass0, k0)
+        # the drawn stiffness is the patient's beyond the device's model of it (``ankle_stiffness``)
+        mass, k = (c["foot_mass"], k0 + c["ankle_stiffness"]) if c else (mass0, k0)
         m = self.mj_model
         m.body_mass[self.ankle.foot_body] = mass
         m.body_inertia[self.ankle.foot_body] = inertia0 * (mass / mass0)

@@ -165,3 +165,30 @@ def test_model_without_sidecar_falls_back(td3_model):
     env = gym.make(ENV_ID)
     p = make_policy(td3_model / "bare.zip", env)
     assert type(p.model).__name__ == "PPO" and p.sidecar == {}
+
+
+# ---- slim published policies (agents.train.save_slim_policy) -------------------------------
+def test_slim_policy_file_is_a_model_with_its_sidecar_beside(tmp_path):
+    from baselines.policies import model_file, sidecar_path
+
+    slim = tmp_path / "X-v0_kd_sac_seed0.policy.pt"
+    assert model_file(slim) == slim
+    (tmp_path / "X-v0_kd_sac_seed0.json").write_text("{}")
+    assert sidecar_path(slim) == tmp_path / "X-v0_kd_sac_seed0.json"
+
+
+def test_slim_loader_refuses_other_files(tmp_path):
+    torch = pytest.importorskip("torch")
+    from baselines.policies import SLIM_FORMAT, load_slim_policy
+
+    other = tmp_path / "a.policy.pt"
+    torch.save({"state_dict": {}}, other)
+    with pytest.raises(ValueError, match="is not a slim policy file"):
+        load_slim_policy(other)
+    foreign = tmp_path / "b.policy.pt"
+    torch.save({"format": SLIM_FORMAT, "policy_class": "os:system", "constructor": {}, "state_dict": {},
+                "dropped": []}, foreign)
+    with pytest.raises(ValueError, match="is not an SB3 or sb3-contrib one"):
+        load_slim_policy(foreign)
+    with pytest.raises(ValueError, match="does not exist"):
+        load_slim_policy(tmp_path / "nope.policy.pt")

@@ -11,6 +11,9 @@ and a SCARA episode is 3120 steps, so a short run prints no reward at all.
   finished so far (the Monitor's raw ``info["episode"]["r"]``) and their number;
 * ``time/elapsed`` and ``time/eta`` (h:mm:ss, in the table) and ``time/elapsed_s``,
   ``time/eta_s`` (seconds, in the csv and TensorBoard).
+
+:class:`ValidationCallback` evaluates the policy on the validation seeds every ``eval_freq``
+steps and at the end, and restores the checkpoint the selection rule picks.
 """
 
 from __future__ import annotations
@@ -166,8 +169,9 @@ class ValidationCallback(BaseCallback):
         step = self.selected_step()
         best = next(c for c in self.checkpoints if c["step"] == step)
         last = self.checkpoints[-1]
-        why = (f"highest mean validation return ({best['mean_return']:.6g} over {len(self.seeds)} episodes) "
-               f"of {len(self.checkpoints)} checkpoints")
+        n = len(self.seeds)
+        why = (f"highest mean validation return ({best['mean_return']:.6g} over {n} episode{'s' * (n != 1)}) "
+               f"of {len(self.checkpoints)} checkpoint{'s' * (len(self.checkpoints) != 1)}")
         if step != last["step"]:
             why += f"; the last one (step {last['step']}) had {last['mean_return']:.6g}"
         return {

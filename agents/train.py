@@ -27,8 +27,9 @@ Why SAC by default
   applied to their actor output (and PPO's ``log_std_init``).
 * Reward scale: the SCARA per-step reward is ~-2e-3 (the episode sums to
   -ISE/1 mm^2 - ICE/(100 N m)^2 ~ -6.5), tiny next to SAC's entropy bonus. The
-  learner sees ``reward_scale * r`` (``reward_scale=100``); the Monitor logs and
-  all evaluations use the env's own reward.
+  learner sees ``reward_scale * r`` (per env in the recipe files: 10^k so that the
+  default controller's mean per-step reward on the benchmark task scales into [0.1, 1);
+  100 for the SCARA); the Monitor logs and all evaluations use the env's own reward.
 * gamma: a residual torque changes the tracking error within the closed-loop
   time constants of the controller (tens of ms), not over the 15.6 s episode,
   so the credit-assignment horizon is short. ``gamma=0.98`` (horizon ~50 steps

@@ -211,3 +211,18 @@ def test_cli_bad_recipe_is_a_usage_error(tmp_path, capsys):
     assert info.value.code == 2
     assert "unknown key 'batch' for sac" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("algo, extra", [("td3", "  learning_starts: 20\n  action_noise_std: 0.1\n"),
+                                         ("ppo", "  n_steps: 64\n  batch_size: 32\n  n_epochs: 1\n")])
+def test_slim_td3_and_ppo_policies_act_as_the_full_model(tmp_path, algo, extra):
+    recipe = tmp_path / f"{algo}.yml"
+    recipe.write_text(f"{AXIS}:\n  n_timesteps: 128\n  policy: MlpPolicy\n"
+                      f"  policy_kwargs: {{net_arch: [16, 16]}}\n  reward_scale: 100\n{extra}")
+    model, path, side = train_model(AXIS, algo=algo, out_dir=tmp_path / "out", progress=False, recipe=recipe,
+                                    validation_episodes=1)
+    env = _env(side)
+    obs = np.stack([env.observation_space.sample() for _ in range(100)])
+    slim = make_policy(path.with_name(side["policy"]), env)
+    expected = model.predict(obs, deterministic=True)[0]
+    np.testing.assert_array_equal(slim.predict(obs, deterministic=True)[0], expected)

@@ -1,24 +1,37 @@
 """The evaluation runner: one function scores classical controllers and trained agents alike.
 
-``evaluate(env_id, policy)`` runs episodes with seeds ``seed, seed+1, ...`` and
-returns one row (a dict) per episode; with ``out_dir`` the rows are written as
-JSON lines to ``<out_dir>/results.jsonl``, replacing the rows already there that measure the
-same thing (``row_key``), so that evaluating twice never counts a seed twice. The env is built
+``evaluate(env_id, policy)`` runs episodes and returns one row (a dict) per episode; with
+``out_dir`` the rows are written as JSON lines to ``<out_dir>/results.jsonl``, replacing the rows
+already there that measure the same thing (``row_key``), so that evaluating twice never counts a
+seed twice. The episodes are the reset seeds ``seed, seed+1, ...``, or with ``split="test"`` the
+benchmark's test episodes ``fo_envs.core.seeds.test_seeds(n)`` (the default for
+``task="benchmark"``: a benchmark board is scored on the test seeds only). The env is built
 
 * for a classical controller name: with ``controller=name``;
 * for a trained model: with the ``env_kwargs`` of its sidecar (the env it was
   trained on);
 * for ``zero`` / ``random``: with the defaults;
 
-and ``env_kwargs`` given here are applied on top (e.g. ``payload_mass=0.5`` to
+and ``env_kwargs`` given here (and ``task``) are applied on top (e.g. ``payload_mass=0.5`` to
 test a policy off its training conditions).
 
-Row keys: ``env_id, policy, policy_kind, policy_sha256`` (a model file's content hash),
-``policy_seed`` (the ``random`` policy's generator seed), ``controller, action_mode, seed, reward,
-length, diverged``, every entry of the last step's ``info["metrics"]`` (flattened,
-floats; non-finite values are written as ``null`` to keep the file valid JSON),
-``env_kwargs, command`` (the command that produced the model, from its sidecar),
-``versions, git_commit, git_dirty, timestamp``.
+Row keys (schema 2; ``ROW_KEYS``): ``schema, env_id, task, split`` (``"test"``, or null for
+plain seeds), ``policy, policy_kind`` (``"classical"``, ``"agent"``, or ``"other"`` for
+zero/random), ``algo, train_seed`` (from a model's sidecar; null for the others),
+``policy_sha256`` (a model file's content hash), ``policy_seed`` (the ``random`` policy's
+generator seed), ``controller, action_mode, eval_seed`` (the episode's reset seed), ``reward,
+cost`` (the sum of ``info["cost"]``), ``length, diverged``, ``conditions`` (the reset info's:
+what ``task="benchmark"`` drew), ``reward_terms`` (each reward term summed over the episode; the
+normalised score needs the effort term), ``metrics`` (the last step's ``info["metrics"]``
+flattened to floats; non-finite values are written as ``null`` to keep the file valid JSON),
+``env_kwargs, command`` (the command that produced the model, from its sidecar), ``versions,
+git_commit, git_dirty, timestamp``.
+
+Rows of schema 1 (no ``schema`` key: ``seed`` for the episode, the metrics at the top level, no
+reward terms) are still read: ``baselines.leaderboard.episode_seed`` and ``row_metrics``.
+
+``run_plan`` runs a list of (env, policy) evaluations in a process pool (``published_plan``: the
+paper-case boards; ``benchmark_plan``: the benchmark boards), which ``scripts/main.sh`` calls.
 """
 
 from __future__ import annotations
@@ -39,6 +52,7 @@ import gymnasium as gym
 import numpy as np
 
 import fo_envs  # noqa: F401  (registers the ids)
+from baselines.leaderboard import env_defaults, episode_seed
 from baselines.policies import (
     OTHER_POLICIES,
     AgentPolicy,
@@ -48,28 +62,37 @@ from baselines.policies import (
     model_file,
     sidecar_env_kwargs,
 )
+from fo_envs.core.seeds import TEST_EPISODES, test_seeds
 from fo_envs.registry import env_spec
 
 RESULTS_FILE = "results.jsonl"
 #: the packages whose versions decide a result (constraints.txt pins them for the published rows)
 _VERSIONED = ("fo-envs", "gymnasium", "mujoco", "numpy", "scipy", "stable-baselines3", "torch", "pettingzoo",
               "daqp", "clarabel", "cvxpy")
-#: row keys written by the runner itself (a metric with one of these names is prefixed "metric_")
+#: the layout of the rows ``evaluate`` writes (rows without ``schema`` are schema 1)
+ROW_SCHEMA = 2
+#: row keys written by the runner itself
 ROW_KEYS = (
-    "env_id", "policy", "policy_kind", "policy_sha256", "policy_seed", "controller", "action_mode",
-    "seed", "reward", "length", "diverged", "env_kwargs", "command", "versions", "git_commit",
+    "schema", "env_id", "task", "split", "policy", "policy_kind", "algo", "train_seed", "policy_sha256",
+    "policy_seed", "controller", "action_mode", "eval_seed", "reward", "cost", "length", "diverged",
+    "conditions", "reward_terms", "metrics", "env_kwargs", "command", "versions", "git_commit",
     "git_dirty", "timestamp",
 )
-#: the row keys that make two rows the same measurement (see ``row_key``)
-IDENTITY_KEYS = ("env_id", "policy", "policy_sha256", "policy_seed", "env_kwargs", "seed")
+#: named sets of episodes: ``split`` -> the reset seeds of its first n episodes
+SPLITS = {"test": test_seeds}
+#: episodes of a plain (seed-numbered) evaluation when ``episodes`` is not given
+DEFAULT_EPISODES = 5
+#: the row keys that make two rows the same measurement (see ``row_key``; the episode's seed last)
+IDENTITY_KEYS = ("env_id", "policy", "policy_sha256", "policy_seed", "env_kwargs")
 
 
 def row_key(row: Mapping[str, Any]) -> str:
     """What a row measures: env, policy (a model's file and content hash; the random policy's
     generator seed, since its episodes depend on it), the env kwargs and the episode seed.
     Versions, commit and time are left out on purpose: re-running a measurement with another
-    build replaces the old row instead of pooling both."""
-    return json.dumps([row.get(k) for k in IDENTITY_KEYS], sort_keys=True)
+    build replaces the old row instead of pooling both. A schema-1 row's ``seed`` and a
+    schema-2 row's ``eval_seed`` fill the same place, so the two schemas' keys compare."""
+    return json.dumps([*(row.get(k) for k in IDENTITY_KEYS), episode_seed(row)], sort_keys=True)
 
 
 def file_sha256(path: str | Path) -> str:
@@ -208,51 +231,98 @@ def resolve_env_kwargs(
 
 
 def run_episode(env, policy, seed: int, deterministic: bool = True) -> dict[str, Any]:
-    """One episode from ``env.reset(seed=seed)``: return, length, divergence and metrics."""
+    """One episode from ``env.reset(seed=seed)``: return, cost, length, divergence, metrics, the
+    reset info's conditions and each reward term summed over the episode."""
     obs, info = env.reset(seed=seed)
+    conditions = info.get("conditions", {})
     state, episode_start = None, np.ones((1,), dtype=bool)
-    total, length, diverged = 0.0, 0, False
+    total, cost, length, diverged = 0.0, 0.0, 0, False
+    terms: dict[str, float] = {}
     while True:
         action, state = policy.predict(obs, state=state, episode_start=episode_start,
                                        deterministic=deterministic)
         obs, reward, terminated, truncated, info = env.step(action)
         episode_start = np.zeros((1,), dtype=bool)
         total += float(reward)
+        cost += float(info.get("cost", 0.0))
+        for k, v in info.get("reward_terms", {}).items():
+            terms[k] = terms.get(k, 0.0) + float(v)
         length += 1
         diverged = diverged or bool(info.get("diverged", False))
         if terminated or truncated:
             break
-    return {"reward": total, "length": length, "diverged": diverged, "metrics": info.get("metrics", {})}
+    return {"reward": total, "cost": cost, "length": length, "diverged": diverged,
+            "metrics": info.get("metrics", {}), "conditions": conditions, "reward_terms": terms}
+
+
+def episode_seeds(episodes: int | None = None, seed: int | None = None, split: str | None = None,
+                  task: str = "paper") -> tuple[list[int], str | None]:
+    """(the reset seeds of an evaluation, its split). ``split`` names a set of episodes
+    (``SPLITS``: ``"test"`` = ``test_seeds(n)``, n = ``episodes`` or ``TEST_EPISODES``);
+    without it the seeds are ``seed .. seed+episodes-1`` (defaults 0 and ``DEFAULT_EPISODES``).
+    ``task="benchmark"`` without a ``seed`` uses the test split: a benchmark board is scored on
+    the test episodes only."""
+    if split is None and seed is None and task == "benchmark":
+        split = "test"
+    if episodes is not None and (isinstance(episodes, bool) or int(episodes) < 1):
+        raise ValueError(f"episodes must be >= 1, got {episodes!r}")
+    if split is not None:
+        if split not in SPLITS:
+            raise ValueError(f"unknown split {split!r}; valid: {', '.join(map(repr, SPLITS))}")
+        if seed is not None:
+            raise ValueError(f"give a seed or a split, not both: split {split!r} fixes the episodes' seeds "
+                             f"(got seed={seed!r})")
+        return SPLITS[split](TEST_EPISODES if episodes is None else int(episodes)), split
+    first, n = int(seed or 0), DEFAULT_EPISODES if episodes is None else int(episodes)
+    return list(range(first, first + n)), None
+
+
+def _with_task(env_kwargs: Mapping[str, Any] | None, task: str | None) -> dict[str, Any]:
+    kwargs = dict(env_kwargs or {})
+    if task is None:
+        return kwargs
+    if "task" in kwargs and kwargs["task"] != task:
+        raise ValueError(f"task={task!r} but env_kwargs ask for task={kwargs['task']!r}")
+    return {**kwargs, "task": task}
 
 
 def evaluate(
     env_id: str,
     policy_name_or_path: str | Path,
-    episodes: int = 5,
-    seed: int = 0,
+    episodes: int | None = None,
+    seed: int | None = None,
     env_kwargs: Mapping[str, Any] | None = None,
     out_dir: str | Path | None = None,
     progress: bool = True,
+    task: str | None = None,
+    split: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Score a policy over ``episodes`` episodes (seeds ``seed .. seed+episodes-1``).
+    """Score a policy over ``episodes`` episodes (see ``episode_seeds`` for which ones).
 
-    Returns the rows (see the module docstring); with ``out_dir`` also writes them to
+    ``task`` is the env's ``task`` keyword (``"paper"`` or ``"benchmark"``; a model's sidecar may
+    set it). Returns the rows (see the module docstring); with ``out_dir`` also writes them to
     ``<out_dir>/results.jsonl`` (one JSON object per line; see ``write_rows``), after checking
     before the first episode that the file can be written.
     """
-    if int(episodes) < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes!r}")
     results_path = None if out_dir is None else check_out_dir(out_dir)
-    kwargs, sidecar = resolve_env_kwargs(env_id, policy_name_or_path, env_kwargs)
+    kwargs, sidecar = resolve_env_kwargs(env_id, policy_name_or_path, _with_task(env_kwargs, task))
+    seeds, split = episode_seeds(episodes, seed, split,
+                                 kwargs.get("task", env_defaults(env_id).get("task", "paper")))
     env = gym.make(env_id, **kwargs)
     try:
-        policy = make_policy(policy_name_or_path, env, seed=seed)
+        policy = make_policy(policy_name_or_path, env, seed=seeds[0])
         base = env.unwrapped
+        agent = isinstance(policy, AgentPolicy)
         common = {
+            "schema": ROW_SCHEMA,
             "env_id": env_id,
+            "task": getattr(base, "task", None),
+            "split": split,
             "policy": policy.name,
             "policy_kind": policy.kind,
-            "policy_sha256": file_sha256(policy.path) if isinstance(policy, AgentPolicy) else None,
+            "algo": sidecar.get("algo") if agent else None,
+            "train_seed": sidecar.get("seed") if agent else None,
+            "policy_sha256": file_sha256(policy.path) if agent else None,
             "policy_seed": policy.seed if isinstance(policy, RandomPolicy) else None,
             "controller": getattr(base, "controller_name", None),
             "action_mode": getattr(base, "action_mode", None),
@@ -265,7 +335,6 @@ def evaluate(
             "git_commit": commit,
             "git_dirty": dirty,
         }
-        seeds = range(int(seed), int(seed) + int(episodes))
         if progress:
             from tqdm.auto import tqdm
 
@@ -273,13 +342,13 @@ def evaluate(
         rows = []
         for s in seeds:
             ep = run_episode(env, policy, s)
-            row = {**common, "seed": s, "reward": ep["reward"], "length": ep["length"],
-                   "diverged": ep["diverged"]}
-            for k, v in flatten_metrics(ep["metrics"]).items():
-                row[f"metric_{k}" if k in ROW_KEYS else k] = v
-            row.update(provenance)
-            row["timestamp"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-            rows.append(row)
+            rows.append({
+                **common, "eval_seed": s, "reward": ep["reward"], "cost": ep["cost"],
+                "length": ep["length"], "diverged": ep["diverged"],
+                "conditions": _jsonable(ep["conditions"]), "reward_terms": _jsonable(ep["reward_terms"]),
+                "metrics": flatten_metrics(ep["metrics"]), **provenance,
+                "timestamp": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            })
             if progress:
                 seeds.set_postfix(reward=f"{ep['reward']:.4g}")
     finally:
@@ -368,12 +437,85 @@ def published_plan(agents_dir: str | Path = "results/agents", episodes: int = 3)
     return plan
 
 
-def plan_command(item: Mapping[str, Any], out_dir: str | Path) -> list[str]:
-    """The ``fo-envs eval`` command line of one ``published_plan`` item."""
-    cmd = ["fo-envs", "eval", item["env_id"], "--policy", str(item["policy"]),
-           "--episodes", str(item["episodes"]), "--seed", str(item["seed"]), "--out", str(out_dir),
-           "--no-progress"]
-    return cmd + [f"--env-kwarg={k}={json.dumps(v)}" for k, v in item["env_kwargs"].items()]
+def benchmark_plan(agents_dir: str | Path = "results/agents", episodes: int = TEST_EPISODES
+                   ) -> list[dict[str, Any]]:
+    """Every evaluation behind the benchmark boards: each registered env that has a benchmark task
+    with each of its classical controllers, then every published benchmark agent, each training
+    seed, all with ``task="benchmark"`` on the test episodes ``test_seeds(episodes)``.
+
+    A published benchmark agent is a sidecar ``<agents_dir>/<env name>/<algo>/seed<k>/<name>.json``
+    (``agents.multiseed``'s layout) whose ``env_kwargs`` have ``task: benchmark``; it is evaluated
+    from its slim policy file (the sidecar's ``policy``), else its ``model`` zip. Items as
+    ``published_plan``'s, with ``split: "test"`` and ``seed: None``."""
+    def item(env_id, policy):
+        return {"env_id": env_id, "policy": policy, "episodes": int(episodes), "seed": None,
+                "split": "test", "env_kwargs": {"task": "benchmark"}}
+
+    plan = [item(env_id, c) for env_id, spec in fo_envs.ENVS.items()
+            if "task" in env_defaults(env_id) for c in spec.controllers]
+    for side in sorted(Path(agents_dir).glob("*/*/seed*/*.json")):
+        sidecar = load_sidecar(side)
+        if (sidecar.get("env_kwargs") or {}).get("task") != "benchmark" or "env_id" not in sidecar:
+            continue  # not a benchmark agent
+        model = next((side.parent / sidecar[k] for k in ("policy", "model")
+                      if sidecar.get(k) and (side.parent / sidecar[k]).is_file()), None)
+        if model is None:
+            raise ValueError(f"benchmark agent {side}: neither its policy file {sidecar.get('policy')!r} nor "
+                             f"its model {sidecar.get('model')!r} is in {side.parent}")
+        plan.append(item(sidecar["env_id"], model.as_posix()))
+    return plan
+
+
+def _run_item(item: Mapping[str, Any]) -> tuple[list[dict[str, Any]], float]:
+    """One plan item, in a worker: its rows and the wall time (s)."""
+    import time
+
+    t0 = time.perf_counter()
+    rows = evaluate(item["env_id"], item["policy"], episodes=item["episodes"], seed=item.get("seed"),
+                    split=item.get("split"), env_kwargs=item["env_kwargs"], progress=False)
+    return rows, time.perf_counter() - t0
+
+
+def _one_thread() -> None:
+    """Worker start: one thread for torch and BLAS, since the pool already uses every core."""
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ[var] = "1"
+
+
+def run_plan(plan: list[Mapping[str, Any]], out_dir: str | Path, jobs: int = 2,
+             print_fn=print) -> list[dict[str, Any]]:
+    """Run the plan's (env, policy) evaluations in ``jobs`` worker processes and write every row
+    into ``<out_dir>/results.jsonl`` (this process alone writes, as each job ends, so rows of
+    finished jobs survive an interruption). Prints one progress line per finished job. Returns
+    the rows in plan order; an episode's row does not depend on ``jobs`` or on the order the jobs
+    end in (each job builds its own env and policy)."""
+    import time
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_all_start_methods, get_context
+
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
+    path = check_out_dir(out_dir)
+    for item in plan:  # a bad item fails here, before any episode
+        resolve_env_kwargs(item["env_id"], item["policy"], item["env_kwargs"])
+    results: list[list[dict[str, Any]] | None] = [None] * len(plan)
+    t0 = time.perf_counter()
+    # forkserver/spawn, never fork: a forked torch or MuJoCo state is not safe
+    ctx = get_context("forkserver" if "forkserver" in get_all_start_methods() else "spawn")
+    with ProcessPoolExecutor(max_workers=min(jobs, max(len(plan), 1)), mp_context=ctx,
+                             initializer=_one_thread) as pool:
+        futures = {pool.submit(_run_item, item): i for i, item in enumerate(plan)}
+        from concurrent.futures import as_completed
+
+        for done, future in enumerate(as_completed(futures), start=1):
+            i = futures[future]
+            rows, wall = future.result()
+            write_rows(rows, path)
+            results[i] = rows
+            item = plan[i]
+            print_fn(f"[{done}/{len(plan)}] {item['env_id']} {item['policy']}: {len(rows)} episodes in "
+                     f"{wall:.1f} s ({time.perf_counter() - t0:.0f} s elapsed)", flush=True)
+    return [row for rows in results for row in rows or []]
 
 
 def planned_keys(plan: list[Mapping[str, Any]]) -> list[str]:
@@ -382,12 +524,45 @@ def planned_keys(plan: list[Mapping[str, Any]]) -> list[str]:
     for item in plan:
         kwargs, _ = resolve_env_kwargs(item["env_id"], item["policy"], item["env_kwargs"])
         classical = item["policy"] in env_spec(item["env_id"]).controllers
-        path = None if classical else model_file(item["policy"])
+        path = None if classical or item["policy"] in OTHER_POLICIES else model_file(item["policy"])
+        seeds, _ = episode_seeds(item["episodes"], item.get("seed"), item.get("split"),
+                                 kwargs.get("task", "paper"))
         base = {
             "env_id": item["env_id"], "policy": str(item["policy"]),
             "policy_sha256": file_sha256(path) if path is not None else None,
-            "policy_seed": item["seed"] if item["policy"] == "random" else None,
+            "policy_seed": seeds[0] if item["policy"] == "random" else None,
             "env_kwargs": _jsonable(kwargs),
         }
-        keys += [row_key({**base, "seed": s}) for s in range(item["seed"], item["seed"] + item["episodes"])]
+        keys += [row_key({**base, "eval_seed": s}) for s in seeds]
     return keys
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m baselines {paper,benchmark} --out DIR [--jobs N] [--episodes N]``: run
+    ``published_plan`` (the paper-case boards) or ``benchmark_plan`` into DIR (what scripts/main.sh
+    calls: ``baselines/__main__.py``, a module the worker processes can import, not a script on stdin)."""
+    import argparse
+    import time
+
+    parser = argparse.ArgumentParser(prog="python -m baselines", description=main.__doc__)
+    parser.add_argument("plan", choices=("paper", "benchmark"))
+    parser.add_argument("--out", required=True, metavar="DIR")
+    parser.add_argument("--agents", default="results/agents", metavar="DIR",
+                        help="published agents (default: %(default)s)")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                        help="worker processes (default: the number of cores, %(default)s)")
+    parser.add_argument("--episodes", type=int, default=None,
+                        help=f"episodes per policy (default: paper 3, benchmark {TEST_EPISODES})")
+    args = parser.parse_args(argv)
+    if args.plan == "paper":
+        plan = published_plan(args.agents, episodes=args.episodes or 3)
+    else:
+        plan = benchmark_plan(args.agents, episodes=args.episodes or TEST_EPISODES)
+    t0 = time.perf_counter()
+    try:
+        rows = run_plan(plan, args.out, jobs=args.jobs)
+    except ValueError as exc:
+        parser.error(str(exc))
+    print(f"{args.plan} plan: {len(plan)} evaluations, {len(rows)} rows into {args.out}/{RESULTS_FILE} "
+          f"in {time.perf_counter() - t0:.0f} s with {args.jobs} jobs", flush=True)
+    return 0

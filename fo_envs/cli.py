@@ -3,9 +3,9 @@
 ::
 
     fo-envs list
-    fo-envs eval ENV_ID --policy NAME_OR_PATH [--episodes N] [--seed S] [--out DIR]
-                 [--env-kwarg key=value ...]
-    fo-envs leaderboard DIR [--plot]
+    fo-envs eval ENV_ID --policy NAME_OR_PATH [--task paper|benchmark] [--split test | --seed S]
+                 [--episodes N] [--out DIR] [--env-kwarg key=value ...]
+    fo-envs leaderboard DIR [--plot] [--json]
     fo-envs train ENV_ID [--algo sac|td3|ppo] [--recipe FILE] [--base NAME] [--steps N]
                  [--seed S | --seeds K ... [--jobs N]] [--out DIR]
     fo-envs reproduce SCENARIO [--json] [--out DIR] [--quick]
@@ -90,7 +90,7 @@ def cmd_list(args, parser) -> int:
 
 def cmd_eval(args, parser) -> int:
     _check_env_id(parser, args.env_id)
-    if args.episodes < 1:
+    if args.episodes is not None and args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.video_episodes < 1:
         parser.error(f"--video-episodes must be >= 1, got {args.video_episodes}")
@@ -108,18 +108,20 @@ def cmd_eval(args, parser) -> int:
 
     try:
         rows = evaluate(args.env_id, args.policy, episodes=args.episodes, seed=args.seed,
-                        env_kwargs=kwargs, out_dir=args.out, progress=not args.no_progress)
-    except (ValueError, TypeError) as exc:  # bad policy name, env kwarg or model
+                        env_kwargs=kwargs, out_dir=args.out, progress=not args.no_progress,
+                        task=args.task, split=args.split)
+    except (ValueError, TypeError) as exc:  # bad policy name, env kwarg, task, split or model
         parser.error(str(exc))
-    for env_id, entries in aggregate(rows).items():
-        print(format_table(env_id, entries))
+    for board, data in aggregate(rows).items():
+        print(format_table(board, data))
     print(f"wrote {len(rows)} rows to {args.out}/{RESULTS_FILE} (replacing earlier rows of the same "
           f"policy, env kwargs and seeds)")
     if args.video is not None:
         from baselines.video import record_episodes
 
+        video_kwargs = kwargs if args.task is None else {**kwargs, "task": args.task}
         for path in record_episodes(args.env_id, args.policy, args.video, episodes=args.video_episodes,
-                                    seed=args.seed, env_kwargs=kwargs):
+                                    seed=rows[0]["eval_seed"], env_kwargs=video_kwargs):
             print(f"wrote {path}")
     return 0
 
@@ -128,7 +130,7 @@ def cmd_leaderboard(args, parser) -> int:
     from baselines.leaderboard import leaderboard
 
     try:
-        leaderboard(args.dir, plot=args.plot)
+        leaderboard(args.dir, plot=args.plot, as_json=args.json)
     except ValueError as exc:
         parser.error(str(exc))
     return 0
@@ -219,10 +221,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("env_id", metavar="ENV_ID", help=f"one of: {ids}")
     p.add_argument("--policy", required=True, metavar="NAME_OR_PATH",
                    help="a classical controller (see `list`), zero, random, or an SB3 model .zip")
-    p.add_argument("--episodes", type=int, default=5, metavar="N",
-                   help="number of episodes (default: %(default)s)")
-    p.add_argument("--seed", type=int, default=0,
-                   help="episodes use seeds SEED .. SEED+N-1 (default: %(default)s)")
+    p.add_argument("--task", choices=("paper", "benchmark"), default=None,
+                   help="the env's task: paper (its default: the paper's case) or benchmark (conditions "
+                        "drawn per episode; a model's sidecar may set it)")
+    p.add_argument("--split", choices=("test",), default=None,
+                   help="run the benchmark's test episodes fo_envs.core.seeds.test_seeds(N) (the default "
+                        "for --task benchmark without --seed)")
+    p.add_argument("--episodes", type=int, default=None, metavar="N",
+                   help="number of episodes (default: 20 with --split test, else 5; a benchmark board "
+                        "with fewer than 20 says so)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="episodes use seeds SEED .. SEED+N-1 (default: 0; not with --split)")
     p.add_argument("--out", default="runs", metavar="DIR",
                    help="results directory (default: runs); a row replaces the row there with the "
                         "same env, policy, env kwargs and seed")
@@ -238,7 +247,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("leaderboard", help="tables (and plots) of the results under DIR")
     p.add_argument("dir", metavar="DIR")
-    p.add_argument("--plot", action="store_true", help="write DIR/leaderboard_<env>.png")
+    p.add_argument("--plot", action="store_true",
+                   help="write DIR/leaderboard_<board>.png (return vs ICE), DIR/tradeoff_<board>.png "
+                        "(ISE vs ICE, Pareto front) and DIR/summary.png (normalised scores)")
+    p.add_argument("--json", action="store_true",
+                   help="print a JSON list, one object per (board, policy): env_id, policy, policy_kind, "
+                        "n_train_seeds, n_episodes, reward_iqm, reward_ci, ice_mean, ice_ci, violation_rate, "
+                        "score_iqm, score_ci, p_improve, ... (see baselines.leaderboard.aggregate)")
     p.set_defaults(func=cmd_leaderboard, subparser=p)
 
     p = sub.add_parser("train", help="train a residual agent (Stable-Baselines3) from its recipe",

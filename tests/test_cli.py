@@ -32,7 +32,7 @@ def test_eval_then_leaderboard(tmp_path, capsys):
     assert main(argv) == 0
     (line,) = (out_dir / "results.jsonl").read_text().splitlines()
     row = json.loads(line)
-    assert row["policy"] == "kd" and row["seed"] == 3 and row["length"] == 600
+    assert row["policy"] == "kd" and row["eval_seed"] == 3 and row["length"] == 600
     assert row["env_kwargs"] == {"displacement": 0.05, "t_mov": 0.2, "t_stop": 0.05, "controller": "kd"}
     assert "kd" in capsys.readouterr().out
 

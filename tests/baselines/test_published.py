@@ -20,8 +20,9 @@ from pathlib import Path
 
 import pytest
 
-from baselines.leaderboard import aggregate, board_name, load_rows, plot_path
-from baselines.runner import ROW_KEYS, evaluate, file_sha256, planned_keys, published_plan, row_key
+from baselines.leaderboard import aggregate, board_name, episode_seed, load_rows, row_metrics
+from baselines.plots import plot_files
+from baselines.runner import evaluate, file_sha256, planned_keys, published_plan, row_key
 
 ROOT = Path(__file__).resolve().parents[2]
 BOARDS = ROOT / "results" / "leaderboard"
@@ -78,8 +79,8 @@ def test_the_boards_are_exactly_what_main_sh_writes():
         f"results/leaderboard differs from what scripts/main.sh writes: {len(missing)} rows missing, "
         f"{len(extra)} rows main.sh does not make (e.g. {next(iter(extra or missing))}); "
         "rebuild with: OUT=results/leaderboard bash scripts/main.sh")
-    pngs = {p.name for p in BOARDS.glob("leaderboard_*.png")}
-    assert pngs == {plot_path(BOARDS, b).name for b in aggregate(rows)}
+    pngs = {p.name for p in BOARDS.glob("*.png")}
+    assert pngs == {p.name for p in plot_files(aggregate(rows), BOARDS)}
     assert [p.name for p in BOARDS.iterdir() if p.suffix not in (".png",)] == ["results.jsonl"]
 
 
@@ -89,7 +90,7 @@ def test_the_published_rows_were_made_with_the_pinned_versions():
         for name, version in row["versions"].items():
             if name in pins:
                 assert _same_version(version, pins[name]), (
-                    f"{row['env_id']} {row['policy']} seed {row['seed']}: made with {name} {version}, "
+                    f"{row['env_id']} {row['policy']} seed {episode_seed(row)}: made with {name} {version}, "
                     f"constraints.txt pins {pins[name]}")
 
 
@@ -104,26 +105,27 @@ def _first_rows():
     if not (BOARDS / "results.jsonl").is_file():
         return []
     first = {}
-    for row in sorted(load_rows(BOARDS), key=lambda r: r["seed"]):
+    for row in sorted(load_rows(BOARDS), key=episode_seed):
         first.setdefault((board_name(row), row["policy"]), row)
     return list(first.values())
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("row", _first_rows(),
-                         ids=lambda r: f"{board_name(r)}:{os.path.basename(r['policy'])}:{r['seed']}")
+                         ids=lambda r: f"{board_name(r)}:{os.path.basename(r['policy'])}:{episode_seed(r)}")
 def test_a_published_row_re_evaluates_to_its_number(row):
-    (new,) = evaluate(row["env_id"], row["policy"], episodes=1, seed=row["seed"],
+    (new,) = evaluate(row["env_id"], row["policy"], episodes=1, seed=episode_seed(row),
                       env_kwargs=row["env_kwargs"], progress=False)
     assert (new["length"], new["diverged"]) == (row["length"], row["diverged"])
-    # every metric but the solver's wall-clock times (``*_us``), which measure the machine, not the episode
-    numbers = [k for k, v in row.items()
-               if k not in ROW_KEYS and isinstance(v, (int, float)) and not k.endswith("_us")]
+    # every metric but the solver's wall-clock times (``*_us``), which measure the machine, not the episode;
+    # metrics the row's schema had (the published rows may predate the cost metrics)
+    old, now = row_metrics(row), {**row_metrics(new), "reward": new["reward"]}
+    numbers = [k for k, v in old.items() if isinstance(v, (int, float)) and not k.endswith("_us")]
     assert "reward" not in numbers and len(numbers) >= 5
     bad = []
     for k in ["reward", *numbers]:
-        a, b = new.get(k), row[k]
+        a, b = now.get(k), row[k] if k == "reward" else old[k]
         if not (a is not None and (a == b or math.isclose(a, b, rel_tol=RTOL, abs_tol=ATOL))):
             bad.append(f"{k}: re-evaluated {a!r}, published {b!r}")
-    assert not bad, (f"{row['env_id']} {row['policy']} seed {row['seed']} ({json.dumps(row['env_kwargs'])}) "
-                     f"moved beyond rel {RTOL}: " + "; ".join(bad[:6]) + f". {_stack_note()}")
+    where = f"{row['env_id']} {row['policy']} seed {episode_seed(row)} ({json.dumps(row['env_kwargs'])})"
+    assert not bad, (f"{where} moved beyond rel {RTOL}: " + "; ".join(bad[:6]) + f". {_stack_note()}")

@@ -11,10 +11,11 @@ from fo_envs.cli import main
 ENV_ID = "fo_envs/ScaraTracking-v0"
 SHORT = {"displacement": 0.05, "t_mov": 0.2, "t_stop": 0.05}  # 600 steps
 REQUIRED = {
-    "env_id", "policy", "policy_kind", "seed", "reward", "length", "diverged", "env_kwargs",
-    "command", "versions", "git_commit", "timestamp",
-    "ise", "ice", "iae", "e_max", "e_x_max", "effort_max", "tau_1_max",
+    "schema", "env_id", "task", "split", "policy", "policy_kind", "algo", "train_seed", "eval_seed",
+    "reward", "cost", "length", "diverged", "conditions", "reward_terms", "metrics", "env_kwargs", "command",
+    "versions", "git_commit", "timestamp",
 }
+METRICS = {"ise", "ice", "iae", "e_max", "e_x_max", "effort_max", "tau_1_max", "cost", "violated"}
 
 
 def _strict(line):
@@ -30,7 +31,9 @@ def test_rows_and_jsonl(tmp_path):
     assert len(rows) == len(lines) == 2
     for row, line in zip(rows, lines, strict=True):
         data = _strict(line)
-        assert REQUIRED <= data.keys()
+        assert REQUIRED <= data.keys() and METRICS <= data["metrics"].keys()
+        assert data["schema"] == 2 and data["task"] == "paper" and data["split"] is None
+        assert data["algo"] is None and data["train_seed"] is None and data["conditions"] == {}
         assert data["env_id"] == ENV_ID and data["policy"] == "kd" and data["policy_kind"] == "classical"
         assert data["env_kwargs"] == {**SHORT, "controller": "kd"}
         assert data["controller"] == "kd" and data["action_mode"] == "residual"
@@ -39,9 +42,11 @@ def test_rows_and_jsonl(tmp_path):
         assert isinstance(data["git_commit"], str) and data["git_commit"]
         assert data["length"] == 600 and data["diverged"] is False
         for k in ("ise", "ice", "e_max", "tau_1_max"):
-            assert isinstance(data[k], float) and data[k] >= 0
+            assert isinstance(data["metrics"][k], float) and data["metrics"][k] >= 0
         assert data["reward"] == pytest.approx(row["reward"])
-    assert [r["seed"] for r in rows] == [5, 6]
+        assert data["reward"] == pytest.approx(sum(data["reward_terms"].values()), rel=1e-12)
+        assert set(data["reward_terms"]) >= {"tracking", "effort"} and data["cost"] == data["metrics"]["cost"]
+    assert [r["eval_seed"] for r in rows] == [5, 6]
     evaluate(ENV_ID, "zero", episodes=1, env_kwargs=SHORT, out_dir=tmp_path, progress=False)
     assert len((tmp_path / RESULTS_FILE).read_text().splitlines()) == 3  # appended
 
@@ -86,6 +91,7 @@ def test_model_rows_use_the_sidecar(tmp_path):
     assert row["policy_kind"] == "agent" and row["policy"] == str(tmp_path / "m.zip")
     assert row["policy_sha256"] == runner.file_sha256(tmp_path / "m.zip") and len(row["policy_sha256"]) == 64
     assert row["command"] == cmd and row["controller"] == "kd" and row["env_kwargs"] == kw
+    assert row["algo"] == "td3" and row["train_seed"] is None  # the sidecar names no seed
     with pytest.raises(ValueError, match="trained with controller='kd'"):
         evaluate(ENV_ID, tmp_path / "m.zip", episodes=1, progress=False, env_kwargs={"controller": "kdhd"})
     # other env kwargs may change, e.g. to test off the training conditions
@@ -101,7 +107,7 @@ def test_flatten_metrics():
 
 
 def _seeds(directory):
-    return sorted((r["policy"], r["seed"]) for r in load_rows(directory))
+    return sorted((r["policy"], r["eval_seed"]) for r in load_rows(directory))
 
 
 def test_evaluating_twice_counts_each_seed_once(tmp_path):
@@ -111,8 +117,8 @@ def test_evaluating_twice_counts_each_seed_once(tmp_path):
     evaluate(ENV_ID, "kd", episodes=2, seed=2, env_kwargs=SHORT, out_dir=tmp_path, progress=False)
     assert _seeds(tmp_path) == [("kd", s) for s in range(4)]
     (entry,) = aggregate(load_rows(tmp_path))[f"{ENV_ID} [" + ", ".join(
-        f"{k}={v}" for k, v in sorted(SHORT.items())) + "]"]
-    assert entry["episodes"] == 4
+        f"{k}={v}" for k, v in sorted(SHORT.items())) + "]"]["entries"]
+    assert entry["n_episodes"] == 4
     # other conditions are another measurement: kept beside, never replaced
     evaluate(ENV_ID, "kd", episodes=1, seed=0, env_kwargs={**SHORT, "t_stop": 0.1}, out_dir=tmp_path,
              progress=False)
@@ -123,7 +129,7 @@ def test_random_rows_are_keyed_by_the_generator_seed(tmp_path):
     # the random policy's episode 1 depends on where its generator started: not the same measurement
     a = evaluate(ENV_ID, "random", episodes=2, seed=0, env_kwargs=SHORT, out_dir=tmp_path, progress=False)
     b = evaluate(ENV_ID, "random", episodes=1, seed=1, env_kwargs=SHORT, out_dir=tmp_path, progress=False)
-    assert a[1]["seed"] == b[0]["seed"] == 1 and a[1]["reward"] != b[0]["reward"]
+    assert a[1]["eval_seed"] == b[0]["eval_seed"] == 1 and a[1]["reward"] != b[0]["reward"]
     assert [r["policy_seed"] for r in load_rows(tmp_path)] == [0, 0, 1]
 
 

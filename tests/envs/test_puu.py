@@ -358,7 +358,7 @@ def test_check_env_on_the_benchmark_task():
 @pytest.mark.parametrize("kwargs, match", [
     (dict(case="B"), "case 'A'"),
     (dict(t_ramp=1.0), "t_ramp"),
-    (dict(displacement=(0.1, 0.0, 0.0), duration=5.0), "displacement, duration"),
+    (dict(displacement=np.array([0.1, 0.0, 0.0]), duration=5.0), "displacement, duration"),
     (dict(sensor_noise_std=-1e-5), "sensor_noise_std"),
     (dict(action_delay=1.5), "action_delay"),
 ])

@@ -191,8 +191,8 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         if task == "benchmark":
             if case != "A":
                 raise ValueError(f"task='benchmark' is defined for case 'A' (valid: 'A'), got case {case!r}")
-            fixed = [k for k, v, v0 in (("displacement", displacement, None), ("t_ramp", t_ramp, 0.5),
-                                        ("t_stop", t_stop, 3.0), ("duration", duration, None)) if v != v0]
+            fixed = [k for k, v in (("displacement", displacement), ("duration", duration)) if v is not None]
+            fixed += [k for k, v, v0 in (("t_ramp", t_ramp, 0.5), ("t_stop", t_stop, 3.0)) if v != v0]
             if fixed:
                 raise ValueError(f"task='benchmark' draws the motion itself; leave {', '.join(fixed)} "
                                  "at the default (or use task='paper' to set them)")

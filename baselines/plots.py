@@ -26,6 +26,8 @@ UNITS = {
     "fo_envs/CableAnkleRehab-v0": ("rad^2 s", "N^2 m^2 s"),
 }
 COLORS = {"classical": "tab:blue", "agent": "tab:orange", "other": "tab:gray"}
+#: the summary's x axis starts at least here (scores below are marked at the edge with their value)
+SUMMARY_LEFT = -2.0
 
 
 def _units(env_id: str) -> tuple[str, str]:
@@ -177,22 +179,32 @@ def plot_summary(table: dict[str, dict[str, Any]], path: str | Path) -> Path:
     fig, ax = plt.subplots(figsize=(9, 1.2 + 0.9 * len(boards)))
     try:
         kinds = set()
+        scores = [e["score_iqm"] for b in boards for e in table[b]["entries"] if _finite(e["score_iqm"])]
+        # the interesting range is around [0, 1]; a far worse controller (e.g. one that crashes, -100) is
+        # drawn at the left edge with its value, so that it does not squash that range
+        lo, hi = max(min(scores) - 0.2, SUMMARY_LEFT), max(max(scores) + 0.2, 1.3)
         for row, board in enumerate(reversed(boards)):
             scored = [e for e in table[board]["entries"] if _finite(e["score_iqm"])]
             for k, e in enumerate(scored):
                 y = row + (k - (len(scored) - 1) / 2) * min(0.6 / max(len(scored) - 1, 1), 0.2)
-                x = e["score_iqm"]
-                ax.errorbar(x, y, xerr=_err(x, e["score_ci"]), fmt="o", capsize=3, ms=5,
-                            color=COLORS.get(e["policy_kind"], "tab:gray"))
-                ax.annotate(e["label"], (x, y), textcoords="offset points", xytext=(5, 3), fontsize=7)
+                x, color = e["score_iqm"], COLORS.get(e["policy_kind"], "tab:gray")
                 kinds.add(e["policy_kind"])
+                if x < lo:
+                    ax.plot(lo, y, marker="<", color=color, ms=6, clip_on=False)
+                    ax.annotate(f"{e['label']} ({x:.3g}, off scale)", (lo, y), textcoords="offset points",
+                                xytext=(6, 3), fontsize=7)
+                    continue
+                ax.errorbar(x, y, xerr=_err(x, e["score_ci"]), fmt="o", capsize=3, ms=5, color=color)
+                ax.annotate(e["label"], (x, y), textcoords="offset points", xytext=(5, 3), fontsize=7)
+        ax.set_xlim(lo, hi)
         zero = ax.axvline(0.0, color="k", lw=0.8, ls="--", label="0: the best classical controller")
         one = ax.axvline(1.0, color="k", lw=0.8, ls=":",
                          label="1: its non-effort penalties removed at its effort")
         ax.set_yticks(range(len(boards)), [b.split("/", 1)[-1] for b in reversed(boards)], fontsize=8)
         ax.set_ylim(-0.6, len(boards) - 0.4)
         ax.set_xlabel("normalised score (dimensionless), IQM over training seeds x test episodes", fontsize=9)
-        ax.set_title("benchmark summary; bars: 95 % stratified bootstrap CI", fontsize=10)
+        ax.set_title("benchmark summary: normalised score per env; bars: 95 % stratified bootstrap CI",
+                     fontsize=10)
         _legend(ax, kinds, [zero, one], what="score IQM")
         ax.grid(True, axis="x", alpha=0.3)
         fig.tight_layout()

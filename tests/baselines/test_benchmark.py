@@ -136,3 +136,22 @@ def test_run_plan_checks_its_items_before_any_episode(tmp_path):
         run_plan([{"env_id": AXIS, "policy": "nope", "episodes": 1, "seed": 0, "env_kwargs": {}}], tmp_path)
     with pytest.raises(ValueError, match="jobs must be an integer >= 1"):
         run_plan([], tmp_path, jobs=0)
+
+
+def test_a_trained_agent_is_picked_up_from_its_slim_policy_file(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    from agents.multiseed import run_dir
+    from agents.train import train
+
+    out = run_dir(tmp_path, AXIS, "sac", 2)
+    # the recipe's env_kwargs: task=benchmark
+    train(AXIS, algo="sac", seed=2, steps=300, out_dir=out, progress=False, eval_freq=300,
+          validation_episodes=1, log_every=300)
+    (item,) = [i for i in benchmark_plan(tmp_path, episodes=1) if i["policy"] not in ("pd", "pdd")
+               and i["env_id"] == AXIS]
+    assert item["policy"].endswith(".policy.pt")  # the slim file, what results/agents publishes
+    (row,) = evaluate(item["env_id"], item["policy"], episodes=1, split="test", env_kwargs=item["env_kwargs"],
+                      progress=False)
+    assert (row["policy_kind"], row["algo"], row["train_seed"]) == ("agent", "sac", 2)
+    assert row["task"] == "benchmark"
+    assert row["eval_seed"] == test_seeds(1)[0] and row["controller"] == "pdd"

@@ -69,7 +69,7 @@ def test_recorded_episode_is_real_time_and_the_evaluated_one(tmp_path):
     # the reset frame and one every 8 steps: 26 frames, at 25 fps they span the episode's 1 s
     assert_video(tmp_path / "v" / "ia-episode-0.mp4", frames=1 + 200 // 8)
     (row,) = evaluate(ENV_ID, "pdd", episodes=1, seed=0, progress=False)
-    assert ep["reward"] == row["reward"] and ep["metrics"]["ise"] == row["ise"]  # the same episode
+    assert ep["reward"] == row["reward"] and ep["metrics"]["ise"] == row["metrics"]["ise"]  # the same episode
 
 
 def test_eval_video_option_writes_the_requested_episodes(tmp_path, capsys):

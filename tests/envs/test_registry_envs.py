@@ -156,3 +156,61 @@ def test_an_episode_longer_than_the_default_is_not_cut_short():
         assert not term
         n += 1
     assert n == 2500
+
+
+# ---- the benchmark contract (issue 13), for every registered id ---------------------------------
+from fo_envs.core.controlled_env import ControlledEnv  # noqa: E402
+
+
+def _benchmark_rollout(env, seed, n=30):
+    """The reset conditions and (observation, reward, cost) of the first ``n`` zero-residual steps."""
+    obs, info = env.reset(seed=seed)
+    out = [np.append(obs, [0.0, 0.0])]
+    for _ in range(n):
+        obs, r, term, trunc, step = env.step(np.zeros(env.action_space.shape))
+        out.append(np.append(obs, [r, step["cost"]]))
+        if term or trunc:
+            break
+    return info["conditions"], np.array(out)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_every_env_declares_its_benchmark_and_its_constraints(env_id):
+    cls = type(gym.make(env_id).unwrapped)
+    assert cls._scenario_sample_task is not ControlledEnv._scenario_sample_task
+    assert cls._scenario_cost_terms is not ControlledEnv._scenario_cost_terms
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_benchmark_conditions_vary_by_seed_and_repeat_for_a_seed(env_id):
+    env = gym.make(env_id, task="benchmark")
+    a, obs_a = _benchmark_rollout(env, 300_000_000)
+    b, obs_b = _benchmark_rollout(env, 300_000_000)
+    c, _ = _benchmark_rollout(env, 300_000_001)
+    assert a and a == b and a != c  # drawn, repeated for the same seed, different for another
+    np.testing.assert_array_equal(obs_a, obs_b)
+    env.close()
+    # the paper task draws nothing and is the default episode
+    default, obs_d = _benchmark_rollout(gym.make(env_id), 0)
+    paper, obs_p = _benchmark_rollout(gym.make(env_id, task="paper"), 0)
+    assert default == paper == {}
+    np.testing.assert_array_equal(obs_d, obs_p)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_action_delay_changes_the_episode_and_zero_delay_does_not(env_id):
+    def run(**kw):
+        env = gym.make(env_id, **kw)
+        env.reset(seed=0)
+        out = []
+        for k in range(40):  # a varying residual, so that a delayed command differs from the current one
+            obs, r, term, trunc, _ = env.step(np.full(env.action_space.shape, 0.3 * np.sin(0.3 * k)))
+            out.append(np.append(obs, r))
+            if term or trunc:
+                break
+        env.close()
+        return np.array(out)
+
+    base = run()
+    np.testing.assert_array_equal(base, run(action_delay=0))
+    assert not np.array_equal(base, run(action_delay=2))

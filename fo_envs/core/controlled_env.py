@@ -272,6 +272,11 @@ class ControlledEnv(gym.Env):
         self._pending_commands.append(command)
         return self._pending_commands.popleft()
 
+    def _saturated(self, command: np.ndarray) -> bool:
+        """Whether some actuator's applied command is at ``command_limit`` (False without one): the
+        ``saturation`` cost term of the scenarios whose papers or keywords bound the actuators."""
+        return self.command_limit is not None and bool(np.any(np.abs(command) >= self.command_limit))
+
     def _require_reset(self) -> None:
         """Raise if the env has not been reset (fresh, unpickled, or its last reset failed)."""
         if self._needs_reset:

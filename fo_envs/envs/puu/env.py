@@ -363,10 +363,9 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         of gravity compensation over ``force_peak_limit``), ``saturation`` (a motor at ``force_limit``).
         The paper bounds none of them (Section 6); the limits are this env's keywords."""
         net = np.abs(command - self._tau_g)
-        saturated = self.command_limit is not None and bool(np.any(np.abs(command) >= self.command_limit))
         return {"tracking_limit": float(np.abs(self._e_true).max() > self.max_tracking_error),
                 "force_peak": float(net.max() > self.force_peak_limit),
-                "saturation": float(saturated)}
+                "saturation": float(self._saturated(command))}
 
     def _scenario_metrics(self) -> dict:
         """Table 3's indices per axis and actuator, plus the steady-state displacement."""

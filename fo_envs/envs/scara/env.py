@@ -357,9 +357,8 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
     def _scenario_cost_terms(self, command: np.ndarray) -> dict[str, float]:
         """``tracking_limit``: the error over ``max_tracking_error``; ``saturation``: a torque at
         ``torque_limit`` (the paper bounds neither; both limits are this env's keywords)."""
-        saturated = self.command_limit is not None and bool(np.any(np.abs(command) >= self.command_limit))
         return {"tracking_limit": float(np.abs(self._e_true).max() > self.max_tracking_error),
-                "saturation": float(saturated)}
+                "saturation": float(self._saturated(command))}
 
     def _scenario_info(self) -> dict:
         return {"payload": self.payload}

@@ -53,24 +53,72 @@ Copies. ``copy.deepcopy(env)`` is a true copy of the running episode (MuJoCo mod
 the controller's memory, the random generator): the copy and the original, stepped with the
 same actions, give identical observations. The renderer is not copied (the copy opens its own).
 ``pickle`` goes through ``EzPickle``: the unpickled env is a fresh one, to be ``reset()``.
+
+The scenario contract (issue 15; docs/adding_a_scenario.md). A scenario declares on its class its
+``controllers`` and ``default_controller``, its ``command_names``, its observation as a table of
+``ObsField`` (``obs_fields``) and its own keywords as a table of ``Param`` (``scenario_params``);
+the base's ``SHARED_PARAMS`` are the keywords every scenario takes. ``ControlledEnv.__init__``
+checks every keyword against the tables, sets up ``EzPickle`` from the keywords as given, and calls
+the scenario's hooks in the order written in ``ControlledEnv``'s docstring. Scenarios not yet
+migrated write their own ``__init__`` and call ``_setup`` (the old path); both paths coexist until
+every scenario is on the contract, then ``_setup`` folds into ``__init__``.
 """
 
 from __future__ import annotations
 
 import copy
+import inspect
 from collections import deque
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
+from gymnasium.utils import EzPickle
 
+from fo_envs.core.contract import (
+    PER_ACTUATOR,
+    REQUIRED,
+    Keywords,
+    ObsField,
+    Param,
+    ScenarioSetup,
+    arguments_table,
+    check_keywords,
+    fill_docstring,
+    observation_table,
+)
 from fo_envs.core.validation import check_choice, check_time_steps
 
 ACTION_MODES = ("residual", "direct")
 #: ``task`` values: the paper's case, or conditions drawn per episode from the scenario's distribution
 TASKS = ("paper", "benchmark")
+
+#: The keywords every scenario takes (all 8 share them). A scenario gives the defaults marked
+#: REQUIRED (and may restate a meaning or a bound) by listing ``SHARED[name].replace(...)`` in its
+#: ``scenario_params``; the others keep these defaults.
+SHARED_PARAMS: tuple[Param, ...] = (
+    Param("action_mode", str, "residual", "`residual`: the action in [-1, 1] times residual_scale is "
+          "added to the classical command; `direct`: the action times command_scale is the command",
+          choices=ACTION_MODES),
+    Param("control_dt", float, REQUIRED, "the controller's sampling period, one env step", unit="s", gt=0),
+    Param("physics_dt", float, REQUIRED, "MuJoCo's time step; control_dt must be a whole multiple of it",
+          unit="s", gt=0),
+    Param("residual_scale", float, REQUIRED, "command added per unit of residual action",
+          gt=0, shape=PER_ACTUATOR),
+    Param("command_scale", float, REQUIRED, "command per unit of direct action", gt=0, shape=PER_ACTUATOR),
+    Param("effort_weight", float, REQUIRED, "weight of the effort term of the reward", ge=0),
+    Param("sensor_noise_std", float, 0.0, "standard deviation of the Gaussian noise on what the "
+          "controller measures (drawn from the env's np_random)", ge=0),
+    Param("task", str, "paper", "`paper`: the paper's case; `benchmark`: conditions drawn at "
+          "reset(seed=...)", choices=TASKS),
+    Param("action_delay", int, 0, "control periods between a command and its application", ge=0),
+    Param("render_mode", str, None, "`rgb_array`: render() returns an image", choices=("rgb_array",),
+          optional=True),
+)
+SHARED = {p.name: p for p in SHARED_PARAMS}
 
 #: MuJoCo's bound on a value it accepts (mjMAXVAL): a larger control is discarded (mjWARN_BADCTRL)
 MJ_MAXVAL = 1e10
@@ -87,12 +135,110 @@ DIVERGENCE_WARNINGS = (
 )
 
 
-class ControlledEnv(gym.Env):
+class ControlledEnv(gym.Env, EzPickle):
     """Base class: two clocks, action modes, validation, metrics and divergence checks.
 
-    Subclasses set ``self.mj_model``/``self.mj_data`` and implement the
-    ``_scenario_*`` hooks; they call ``_setup`` at the end of ``__init__``.
+    A scenario on the contract declares data (``controllers``, ``default_controller``,
+    ``command_names``, ``obs_fields``, ``scenario_params``, ``reset_options``) and implements the
+    ``_scenario_*`` hooks; it writes no ``__init__``. The base calls the hooks in this order, and
+    only in it (tests/core/test_contract.py holds it):
+
+    construction ``Env(**kwargs)``
+        1. every keyword checked against ``params`` (its ``Param``: type, bounds, choices, length;
+           an unknown name is refused), then ``control_dt`` a whole multiple of ``physics_dt``;
+        2. ``_scenario_check(kw)``: the relations between keywords the table cannot state;
+        3. ``EzPickle`` set up from the keywords as given;
+        4. ``_scenario_build(kw) -> ScenarioSetup``: the model, the controller, the episode length,
+           the actuators' scales and limit, the observation scales; then the spaces and clocks.
+    ``reset(seed, options)``
+        1. the options checked against ``reset_options``;
+        2. ``_scenario_sample_task(rng)`` (``task="benchmark"`` only), then ``mj_resetData``;
+        3. ``_scenario_reset(options)``, then ``mj_forward``;
+        4. ``_scenario_classical_command()`` (the measurement at t_0 and u_c(0));
+        5. ``_scenario_obs_values()`` (the observation, built from ``obs_fields``).
+    ``step(action)``
+        1. the command from the action (``command_from_action``), delayed, ``_actuator_command``;
+        2. ``_advance_physics(u, t)``, which calls ``_scenario_record(u, t)`` at each metrics sample;
+        3. ``_scenario_classical_command()`` (the measurement at t_k+1 and u_c(k+1));
+        4. ``_scenario_reward_terms(u)``, 5. ``_scenario_terminated()``, 6. ``_scenario_obs_values()``,
+           7. ``_scenario_cost_terms(u)``, 8. ``_scenario_info()``; 9. at the episode's end
+           ``_scenario_metrics()``.
+
+    A hook reads the state (MuJoCo's data, the controller, the public attributes the base keeps:
+    ``classical_command``, ``applied_command``, ``task_conditions``, ``time``) or the public,
+    documented attributes its scenario sets (e.g. the measurement the controller saw); no hook
+    leaves a hidden attribute for a later one.
+
+    Scenarios not yet migrated write their own ``__init__``, set ``self.mj_model``/``self.mj_data``,
+    call ``_setup`` at its end and implement ``_scenario_observation``; the two paths coexist until
+    every scenario is on the contract.
     """
+
+    #: the classical controllers (keyword ``controller``) and the default; the registry reads them
+    controllers: tuple[str, ...] = ()
+    default_controller: str = ""
+    #: the actuator commands (the action's entries), in order
+    command_names: tuple[str, ...] = ()
+    #: the observation, entry by entry, in order: ``obs_names`` and the scales come from it
+    obs_fields: tuple[ObsField, ...] = ()
+    #: the scenario's keywords, and the shared ones it gives a default (``SHARED[name].replace``)
+    scenario_params: tuple[Param, ...] = ()
+    #: the keys ``reset(options=...)`` takes
+    reset_options: tuple[Param, ...] = ()
+    #: every keyword: ``controller``, then ``scenario_params``, then the other ``SHARED_PARAMS``
+    #: (set for each scenario on the contract when its class is created)
+    params: tuple[Param, ...] = ()
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if not cls.controllers:  # the old path: the scenario writes its own __init__
+            return
+        own = {p.name for p in cls.scenario_params}
+        controller = Param("controller", str, cls.default_controller,
+                           "the classical controller (the base of the residual)", choices=cls.controllers)
+        cls.params = (controller, *cls.scenario_params, *(p for p in SHARED_PARAMS if p.name not in own))
+        names = [p.name for p in cls.params]
+        if len(set(names)) != len(names):
+            raise TypeError(f"{cls.__name__} declares a keyword twice: {sorted(names)}")
+        for p in cls.params:  # a declaration that refuses its own default is a bug in the table
+            if p.default is REQUIRED:
+                raise TypeError(f"{cls.__name__} must give {p.name} a default "
+                                f"(SHARED[{p.name!r}].replace(default=...) in scenario_params)")
+            p.check(p.default, len(cls.command_names))
+        cls.__signature__ = inspect.Signature([
+            inspect.Parameter(p.name, inspect.Parameter.KEYWORD_ONLY, default=p.default,
+                              annotation=p.type_name()) for p in cls.params])
+        cls.__doc__ = fill_docstring(cls.__doc__, {"[[ARGUMENTS]]": arguments_table(cls.params),
+                                                   "[[OBSERVATION]]": observation_table(cls.obs_fields)})
+
+    def __init__(self, **kwargs):
+        cls = type(self)
+        if not cls.params:
+            raise TypeError(f"{cls.__name__} declares no controllers: a scenario on the contract "
+                            "declares controllers, command_names, obs_fields and scenario_params")
+        kw = check_keywords(cls.params, kwargs, owner=cls.__name__, n_actuators=len(cls.command_names))
+        check_time_steps(kw.control_dt, kw.physics_dt)  # the one relation every scenario has
+        self._scenario_check(kw)
+        EzPickle.__init__(self, **kwargs)
+        self.keywords = kw
+        self.controller_name = kw.controller
+        self.effort_weight = kw.effort_weight
+        self.sensor_noise_std = kw.sensor_noise_std
+        setup = self._scenario_build(kw)
+        self.mj_model, self.mj_data = setup.model, setup.data
+        self._setup(
+            control_dt=kw.control_dt, physics_dt=kw.physics_dt, n_steps=setup.n_steps,
+            action_mode=kw.action_mode, command_names=cls.command_names,
+            residual_scale=setup.residual_scale, command_scale=setup.command_scale,
+            command_limit=setup.command_limit, obs_names=tuple(f.name for f in cls.obs_fields),
+            render_mode=kw.render_mode, metrics_every_substep=setup.metrics_every_substep,
+            task=kw.task, action_delay=kw.action_delay,
+        )
+        missing = sorted({f.scale for f in cls.obs_fields} - set(setup.obs_scales))
+        if missing:
+            raise TypeError(f"{cls.__name__}._scenario_build gives no value for the observation "
+                            f"scales {missing} (obs_fields name them)")
+        self._obs_scale = np.array([setup.obs_scales[f.scale] for f in cls.obs_fields])
 
     #: ``render_fps`` is set per instance by ``_setup``: 1 / control_dt (one frame per env step
     #: plays at real time; baselines.video keeps every k-th frame for a lighter video)
@@ -186,6 +332,10 @@ class ControlledEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         if options is not None and not isinstance(options, dict):
             raise ValueError(f"reset options must be a dict or None, got {type(options).__name__}")
+        if self.params:  # on the contract: the options are declared, and checked like the keywords
+            options = check_keywords(self.reset_options, options or {}, what="reset option",
+                                     owner=f"{type(self).__name__}.reset()",
+                                     n_actuators=len(self.command_names))
         super().reset(seed=seed)
         self._needs_reset = True  # until this reset has succeeded
         self._step_count = 0
@@ -438,6 +588,19 @@ class ControlledEnv(gym.Env):
         the controller commands, e.g., Cartesian forces); held over the control period."""
         return command
 
+    def _scenario_check(self, kw: Keywords) -> None:
+        """Raise ``ValueError`` naming the keywords whose values do not fit together (each one
+        alone has passed its ``Param``). Called before anything is built. Default: none."""
+
+    def _scenario_build(self, kw: Keywords) -> ScenarioSetup:
+        """Build the model, the controller and whatever the scenario keeps, from the checked
+        keywords; return what the base needs (``ScenarioSetup``)."""
+        raise NotImplementedError
+
+    def _scenario_obs_values(self) -> Mapping[str, float]:
+        """The raw value (in its ``ObsField.unit``) of every observation entry, by name."""
+        raise NotImplementedError
+
     def _scenario_reset(self, options: dict) -> None:
         raise NotImplementedError
 
@@ -446,7 +609,16 @@ class ControlledEnv(gym.Env):
         raise NotImplementedError
 
     def _scenario_observation(self) -> np.ndarray:
-        raise NotImplementedError
+        """The observation: on the contract, ``_scenario_obs_values()`` in ``obs_fields`` order,
+        each divided by its scale (float32). Scenarios on the old path override this."""
+        if not self.obs_fields:
+            raise NotImplementedError
+        values = self._scenario_obs_values()
+        if self._step_count == 0 and set(values) != set(self.obs_names):  # once per episode
+            raise TypeError(f"{type(self).__name__}._scenario_obs_values gives {sorted(values)}; "
+                            f"obs_fields declare {sorted(self.obs_names)}")
+        raw = np.array([values[name] for name in self.obs_names])
+        return (raw / self._obs_scale).astype(np.float32)
 
     def _scenario_record(self, command: np.ndarray, t: float) -> None:
         """Add one metrics sample at time ``t`` (the state in mj_data is at ``t``)."""

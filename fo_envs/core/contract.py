@@ -1,0 +1,245 @@
+"""The scenario contract: a scenario's keyword parameters and observation entries, declared as data.
+
+A scenario on the contract (issue 15) declares, on its class, a table of ``Param`` (every keyword
+argument: type, default, unit, allowed values, one-line meaning) and a table of ``ObsField``
+(every observation entry: name, unit, scale, meaning). Everything else comes from those tables:
+the constructor's signature, the validation of keywords and reset options (``check_keywords``),
+``EzPickle``, the observation vector and its scale, and the Markdown tables of the docstring and
+of the docs page (``arguments_table``, ``observation_table``). See docs/adding_a_scenario.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fo_envs.core.validation import check_choice
+
+#: ``Param.shape``: a scalar, or one value per actuator (``command_names``), as a scalar or a sequence
+PER_ACTUATOR = "per actuator"
+#: a ``Param.default`` the scenario must set (shared keywords whose default differs per scenario)
+REQUIRED = dataclasses.MISSING
+
+
+@dataclass(frozen=True)
+class Param:
+    """One keyword argument: what it is, what is allowed, and what it means.
+
+    ``type`` is ``float`` (a finite real; ints are accepted, bools and strings are not), ``int``
+    (a whole number, not a bool), ``bool`` or ``str``. ``shape`` is None (a scalar), ``n`` (a
+    sequence of exactly n values) or ``PER_ACTUATOR`` (a scalar or one value per actuator). The
+    bounds ``gt``, ``ge``, ``lt``, ``le``, ``ne`` hold for every value; ``choices`` lists the only
+    values allowed; ``optional`` allows None (``meaning`` says what None does)."""
+
+    name: str
+    type: type
+    default: Any
+    meaning: str
+    unit: str = ""
+    choices: tuple | None = None
+    gt: float | None = None
+    ge: float | None = None
+    lt: float | None = None
+    le: float | None = None
+    ne: float | None = None
+    shape: int | str | None = None
+    optional: bool = False
+
+    def replace(self, **changes) -> Param:
+        """This parameter with some fields changed (a scenario's default for a shared keyword)."""
+        return dataclasses.replace(self, **changes)
+
+    # ---- what is allowed, in words (error messages and the Arguments table) -----------------
+    def allowed(self) -> str:
+        if self.choices is not None:
+            text = ", ".join(map(repr, self.choices))
+        elif self.type is float or self.type is int:
+            bounds = [f"{op} {_num(v)}" for op, v in ((">", self.gt), (">=", self.ge), ("<", self.lt),
+                                                      ("<=", self.le), ("!=", self.ne)) if v is not None]
+            text = " and ".join(["finite", *bounds])
+            if self.type is int:
+                text = text.replace("finite", "a whole number", 1)
+        else:
+            text = "True or False" if self.type is bool else "any string"
+        if self.shape == PER_ACTUATOR:
+            text += ", one value or one per actuator"
+        elif self.shape is not None:
+            text += f", {self.shape} values"
+        return text + (", or None" if self.optional else "")
+
+    def type_name(self) -> str:
+        base = self.type.__name__
+        if self.shape == PER_ACTUATOR:
+            base = f"{base} | tuple[{base}, ...]"
+        elif self.shape is not None:
+            base = f"tuple[{', '.join([base] * self.shape)}]"
+        return base + (" | None" if self.optional else "")
+
+    # ---- the check --------------------------------------------------------------------
+    def check(self, value, n_actuators: int = 1):
+        """``value`` as the env uses it (floats for reals, a tuple for a sequence), or a
+        ``TypeError`` (wrong type) or ``ValueError`` (wrong value) naming this keyword, the value
+        and what is allowed."""
+        if value is None and self.optional:
+            return None
+        if self.shape is None:
+            return self._check_one(value, value)
+        n = n_actuators if self.shape == PER_ACTUATOR else self.shape
+        if self.shape == PER_ACTUATOR and np.ndim(value) == 0 and not isinstance(value, str):
+            return self._check_one(value, value)
+        if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__"):
+            raise TypeError(self._message(value, f"a sequence of {n} values"))
+        if len(value) != n:
+            raise ValueError(self._message(value, f"{n} values ({self.allowed()}); got {len(value)}"))
+        return tuple(self._check_one(v, value) for v in value)
+
+    def _check_one(self, v, whole):
+        if self.type is bool:
+            if not isinstance(v, (bool, np.bool_)):
+                raise TypeError(self._message(whole, "True or False"))
+            return bool(v)
+        if self.type is str:
+            if not isinstance(v, str):
+                raise TypeError(self._message(whole, self.allowed()))
+            return check_choice(self.name, v, self.choices) if self.choices is not None else v
+        number = (int, np.integer) if self.type is int else (int, float, np.integer, np.floating)
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, number):
+            kind = "a whole number" if self.type is int else "a real number"
+            raise TypeError(self._message(whole, f"{kind}, {self.allowed()}"))
+        if self.choices is not None:
+            return check_choice(self.name, v, self.choices)
+        x = int(v) if self.type is int else float(v)
+        ok = (math.isfinite(x)
+              and (self.gt is None or x > self.gt) and (self.ge is None or x >= self.ge)
+              and (self.lt is None or x < self.lt) and (self.le is None or x <= self.le)
+              and (self.ne is None or x != self.ne))
+        if not ok:
+            raise ValueError(self._message(whole, self.allowed()))
+        return x
+
+    def _message(self, value, allowed: str) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        # "<name> must be finite and > 0 <unit>, got ..." (the wording the tests of every env match)
+        return f"{self.name} must be {allowed}{unit}, got {value!r} ({type(value).__name__})"
+
+
+def _num(v: float) -> str:
+    return f"{v:g}"
+
+
+@dataclass(frozen=True)
+class ObsField:
+    """One observation entry: ``name`` (``env.obs_names``), the ``unit`` of its raw value, the
+    ``scale`` it is divided by (a key of the scenario's ``ScenarioSetup.obs_scales``, written as
+    it reads in the docs: ``"theta_s"``, ``"wn theta_s"``, ``"1"``), and its ``meaning``."""
+
+    name: str
+    unit: str
+    scale: str
+    meaning: str
+
+
+@dataclass(frozen=True)
+class ScenarioSetup:
+    """What a scenario's ``_scenario_build`` hands the base: the MuJoCo model and data, the episode
+    length, the actuators' scales and limit (resolved: no None left but ``command_limit``), and the
+    value of each observation scale named in its ``ObsField`` table."""
+
+    model: Any
+    data: Any
+    n_steps: int
+    residual_scale: Any
+    command_scale: Any
+    command_limit: Any
+    obs_scales: Mapping[str, float]
+    metrics_every_substep: bool = False
+
+
+class Keywords(Mapping):
+    """The validated keyword arguments (defaults filled in), read-only, by name or attribute."""
+
+    def __init__(self, values: dict[str, Any]):
+        object.__setattr__(self, "_values", dict(values))
+
+    def __getitem__(self, key):
+        return self._values[key]
+
+    def __getattr__(self, key):
+        try:
+            return self._values[key]
+        except KeyError:
+            raise AttributeError(key) from None
+
+    def __setattr__(self, key, value):
+        raise AttributeError("Keywords are read-only")
+
+    def __iter__(self):
+        return iter(self._values)
+
+    def __len__(self):
+        return len(self._values)
+
+    def __repr__(self):
+        return f"Keywords({self._values!r})"
+
+
+def check_keywords(params: tuple[Param, ...], given: Mapping, *, owner: str, n_actuators: int = 1,
+                   what: str = "keyword argument") -> Keywords:
+    """Every parameter's value (``given`` or its default), each checked by its ``Param``.
+
+    An unknown name raises a ``TypeError`` naming it, its closest valid spelling and every valid
+    name (Python's own message for an unknown keyword names neither)."""
+    by_name = {p.name: p for p in params}
+    unknown = [k for k in given if k not in by_name]
+    if unknown:
+        hint = difflib.get_close_matches(unknown[0], by_name, n=1)
+        raise TypeError(f"{owner} got an unknown {what} {unknown[0]!r}"
+                        + (f" (did you mean {hint[0]!r}?)" if hint else "")
+                        + f"; valid: {', '.join(by_name) or 'none'}")
+    return Keywords({p.name: p.check(given[p.name], n_actuators) if p.name in given else p.default
+                     for p in params})
+
+
+# ---- Markdown tables (the docstring's and the docs page's) -----------------------------------
+def _cell(text: str) -> str:
+    return str(text).replace("|", "\\|")
+
+
+def arguments_table(params: tuple[Param, ...]) -> str:
+    """Gymnasium's Arguments table (Parameter | Type | Default | Unit | Allowed | Description)."""
+    rows = ["| Parameter | Type | Default | Unit | Allowed | Description |", "|---|---|---|---|---|---|"]
+    for p in params:
+        rows.append("| " + " | ".join(_cell(c) for c in (
+            f"`{p.name}`", f"`{p.type_name()}`", f"`{p.default!r}`", p.unit, p.allowed(), p.meaning)) + " |")
+    return "\n".join(rows)
+
+
+def observation_table(fields: tuple[ObsField, ...]) -> str:
+    """The Observation Space table (i | name | meaning | unit | divided by)."""
+    rows = ["| i | name | meaning | unit | divided by |", "|---|---|---|---|---|"]
+    for i, f in enumerate(fields):
+        cells = (i, f"`{f.name}`", f.meaning, f.unit, f.scale)
+        rows.append("| " + " | ".join(_cell(c) for c in cells) + " |")
+    return "\n".join(rows)
+
+
+def fill_docstring(doc: str | None, tables: Mapping[str, str]) -> str | None:
+    """``doc`` with each marker line (e.g. ``[[ARGUMENTS]]``) replaced by its table, indented as
+    the marker is (so ``inspect.cleandoc`` and ``help()`` show it as written)."""
+    if not doc:
+        return doc
+    lines = []
+    for line in doc.splitlines():
+        key = line.strip()
+        if key in tables:
+            indent = line[: len(line) - len(line.lstrip())]
+            lines.extend(indent + row for row in tables[key].splitlines())
+        else:
+            lines.append(line)
+    return "\n".join(lines)

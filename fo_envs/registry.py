@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from gymnasium.envs.registration import register, registry
+from gymnasium.envs.registration import load_env_creator, register, registry
 
 
 @dataclass(frozen=True)
@@ -15,10 +15,26 @@ class EnvSpec:
     #: the end of its ``duration``, which keyword arguments may change, so the id is
     #: registered without a TimeLimit: a fixed limit would cut a longer episode short.
     max_episode_steps: int
-    controllers: tuple[str, ...]
-    default_controller: str
     paper: str
     scenario: str  # name used by `fo-envs reproduce`
+    #: an env on the scenario contract (issue 15) declares its controllers and default on its
+    #: class, read from there (``controllers``, ``default_controller``); the envs not migrated yet
+    #: list them here until they are
+    listed_controllers: tuple[str, ...] = ()
+    listed_default_controller: str = ""
+
+    @property
+    def env_class(self) -> type:
+        """The env's class (imported on first use: ``import fo_envs`` stays light)."""
+        return load_env_creator(self.entry_point)
+
+    @property
+    def controllers(self) -> tuple[str, ...]:
+        return self.listed_controllers or tuple(self.env_class.controllers)
+
+    @property
+    def default_controller(self) -> str:
+        return self.listed_default_controller or self.env_class.default_controller
 
 
 ENVS: dict[str, EnvSpec] = {
@@ -28,8 +44,8 @@ ENVS: dict[str, EnvSpec] = {
             env_id="fo_envs/ScaraTracking-v0",
             entry_point="fo_envs.envs.scara.env:ScaraTrackingEnv",
             max_episode_steps=3120,  # 15.6 s at Ts = 5 ms
-            controllers=("kd", "kdhd", "khd"),
-            default_controller="kdhd",
+            listed_controllers=("kd", "kdhd", "khd"),
+            listed_default_controller="kdhd",
             paper="scara-rrfbr-kdhd-cartesian-control (Bruzzone & Nodehi 2022)",
             scenario="scara",
         ),
@@ -37,8 +53,6 @@ ENVS: dict[str, EnvSpec] = {
             env_id="fo_envs/InertialAxis-v0",
             entry_point="fo_envs.envs.inertial_axis.env:InertialAxisEnv",
             max_episode_steps=200,  # 1 s at T = 5 ms
-            controllers=("pd", "pdd"),
-            default_controller="pdd",
             paper="scara-rrpr-pdd-half-position-control (Bruzzone & Bozzini), Section 2",
             scenario="inertial_axis",
         ),
@@ -46,8 +60,8 @@ ENVS: dict[str, EnvSpec] = {
             env_id="fo_envs/PuuContact-v0",
             entry_point="fo_envs.envs.puu.env:PuuContactEnv",
             max_episode_steps=1400,  # case A: 2 (t_ramp + t_stop) = 7 s at Ts = 5 ms
-            controllers=("kd", "kdhd", "kdhdc"),
-            default_controller="kdhd",
+            listed_controllers=("kd", "kdhd", "kdhdc"),
+            listed_default_controller="kdhd",
             paper="3puu-kdhd-impedance-control (Bruzzone, Fanghella & Basso 2022)",
             scenario="puu",
         ),
@@ -55,8 +69,8 @@ ENVS: dict[str, EnvSpec] = {
             env_id="fo_envs/ScaraIsoPath-v0",
             entry_point="fo_envs.envs.rrpr.env:ScaraIsoPathEnv",
             max_episode_steps=1166,  # 2.665 m at 0.25 m/s + 1 s at rest, T = 10 ms
-            controllers=("pd", "pdd"),
-            default_controller="pdd",
+            listed_controllers=("pd", "pdd"),
+            listed_default_controller="pdd",
             paper="scara-rrpr-pdd-half-position-control (Bruzzone & Bozzini), Sections 3-4",
             scenario="rrpr",
         ),
@@ -64,8 +78,8 @@ ENVS: dict[str, EnvSpec] = {
             env_id="fo_envs/HybridForce2R-v0",
             entry_point="fo_envs.envs.hybrid_2r.env:HybridForce2REnv",
             max_episode_steps=2000,  # 2 s at Ts = 1 ms
-            controllers=("fo", "pdpi"),
-            default_controller="fo",
+            listed_controllers=("fo", "pdpi"),
+            listed_default_controller="fo",
             paper="2r-fractional-hybrid-position-force-control (Fonseca Ferreira & Machado 2003)",
             scenario="hybrid",
         ),
@@ -73,8 +87,8 @@ ENVS: dict[str, EnvSpec] = {
             env_id="fo_envs/VacuumGripperGrasp-v0",
             entry_point="fo_envs.envs.vacuum.env:VacuumGripperGraspEnv",
             max_episode_steps=120,  # 1.2 s (carry in 0.54 s, then hold) at 10 ms
-            controllers=("mvf_shortest",),
-            default_controller="mvf_shortest",
+            listed_controllers=("mvf_shortest",),
+            listed_default_controller="mvf_shortest",
             paper="vacuum-gripper-polypus-minimum-vacuum-force (Maggi, Mantriota & Reina 2022)",
             scenario="vacuum",
         ),
@@ -82,8 +96,8 @@ ENVS: dict[str, EnvSpec] = {
             env_id="fo_envs/CableFailureRecovery-v0",
             entry_point="fo_envs.envs.cdpr.env:CableFailureRecoveryEnv",
             max_episode_steps=8000,  # 4 s at dt_c = 0.5 ms (cable 1 breaks at 0.25 s)
-            controllers=("nmpc", "apd"),
-            default_controller="nmpc",
+            listed_controllers=("nmpc", "apd"),
+            listed_default_controller="nmpc",
             paper="cdpr-cable-failure-emergency-nmpc (Boumann & Bruckmann 2022)",
             scenario="cdpr",
         ),
@@ -91,8 +105,8 @@ ENVS: dict[str, EnvSpec] = {
             env_id="fo_envs/CableAnkleRehab-v0",
             entry_point="fo_envs.envs.ankle.env:CableAnkleRehabEnv",
             max_episode_steps=1000,  # 0 to -40 deg in 8 s, held 2 s, at 100 Hz
-            controllers=("pid",),
-            default_controller="pid",
+            listed_controllers=("pid",),
+            listed_default_controller="pid",
             paper="cableankle-rehabilitation-control (Venkata Sai Prathyush, Ceccarelli & Russo 2022)",
             scenario="ankle",
         ),

@@ -62,7 +62,7 @@ from baselines.policies import (
     model_file,
     sidecar_env_kwargs,
 )
-from fo_envs.core.seeds import TEST_EPISODES, test_seeds
+from fo_envs.core.seeds import TEST_EPISODES, VALIDATION_EPISODES, test_seeds, validation_seeds
 from fo_envs.registry import env_spec
 
 RESULTS_FILE = "results.jsonl"
@@ -78,8 +78,11 @@ ROW_KEYS = (
     "conditions", "reward_terms", "metrics", "env_kwargs", "command", "versions", "git_commit",
     "git_dirty", "timestamp",
 )
-#: named sets of episodes: ``split`` -> the reset seeds of its first n episodes
-SPLITS = {"test": test_seeds}
+#: named sets of episodes: ``split`` -> the reset seeds of its first n episodes (``validation``:
+#: checkpoint choice and hyperparameter search only, ``baselines.sweep``; ``test``: the boards)
+SPLITS = {"test": test_seeds, "validation": validation_seeds}
+#: episodes of a split when ``episodes`` is not given
+SPLIT_EPISODES = {"test": TEST_EPISODES, "validation": VALIDATION_EPISODES}
 #: episodes of a plain (seed-numbered) evaluation when ``episodes`` is not given
 DEFAULT_EPISODES = 5
 #: the row keys that make two rows the same measurement (see ``row_key``; the episode's seed last)
@@ -258,7 +261,8 @@ def run_episode(env, policy, seed: int, deterministic: bool = True) -> dict[str,
 def episode_seeds(episodes: int | None = None, seed: int | None = None, split: str | None = None,
                   task: str = "paper") -> tuple[list[int], str | None]:
     """(the reset seeds of an evaluation, its split). ``split`` names a set of episodes
-    (``SPLITS``: ``"test"`` = ``test_seeds(n)``, n = ``episodes`` or ``TEST_EPISODES``);
+    (``SPLITS``: ``"test"`` = ``test_seeds(n)``, n = ``episodes`` or ``TEST_EPISODES``;
+    ``"validation"`` = ``validation_seeds(n)``, n = ``episodes`` or ``VALIDATION_EPISODES``);
     without it the seeds are ``seed .. seed+episodes-1`` (defaults 0 and ``DEFAULT_EPISODES``).
     ``task="benchmark"`` without a ``seed`` uses the test split: a benchmark board is scored on
     the test episodes only."""
@@ -272,7 +276,7 @@ def episode_seeds(episodes: int | None = None, seed: int | None = None, split: s
         if seed is not None:
             raise ValueError(f"give a seed or a split, not both: split {split!r} fixes the episodes' seeds "
                              f"(got seed={seed!r})")
-        return SPLITS[split](TEST_EPISODES if episodes is None else int(episodes)), split
+        return SPLITS[split](SPLIT_EPISODES[split] if episodes is None else int(episodes)), split
     first, n = int(seed or 0), DEFAULT_EPISODES if episodes is None else int(episodes)
     return list(range(first, first + n)), None
 
@@ -482,6 +486,21 @@ def _one_thread() -> None:
         os.environ[var] = "1"
 
 
+def worker_pool(jobs: int, items: int | None = None):
+    """The process pool every multi-process run uses (``run_plan``, ``baselines.sweep``): ``jobs``
+    workers (at most ``items``), started by forkserver or spawn, each with one thread for torch
+    and BLAS. Raises ``ValueError`` for a bad ``jobs``."""
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_all_start_methods, get_context
+
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
+    # forkserver/spawn, never fork: a forked torch or MuJoCo state is not safe
+    ctx = get_context("forkserver" if "forkserver" in get_all_start_methods() else "spawn")
+    workers = jobs if items is None else min(jobs, max(int(items), 1))
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_one_thread)
+
+
 def run_plan(plan: list[Mapping[str, Any]], out_dir: str | Path, jobs: int = 2,
              print_fn=print) -> list[dict[str, Any]]:
     """Run the plan's (env, policy) evaluations in ``jobs`` worker processes and write every row
@@ -490,8 +509,7 @@ def run_plan(plan: list[Mapping[str, Any]], out_dir: str | Path, jobs: int = 2,
     the rows in plan order; an episode's row does not depend on ``jobs`` or on the order the jobs
     end in (each job builds its own env and policy)."""
     import time
-    from concurrent.futures import ProcessPoolExecutor
-    from multiprocessing import get_all_start_methods, get_context
+    from concurrent.futures import as_completed
 
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
@@ -500,13 +518,8 @@ def run_plan(plan: list[Mapping[str, Any]], out_dir: str | Path, jobs: int = 2,
         resolve_env_kwargs(item["env_id"], item["policy"], item["env_kwargs"])
     results: list[list[dict[str, Any]] | None] = [None] * len(plan)
     t0 = time.perf_counter()
-    # forkserver/spawn, never fork: a forked torch or MuJoCo state is not safe
-    ctx = get_context("forkserver" if "forkserver" in get_all_start_methods() else "spawn")
-    with ProcessPoolExecutor(max_workers=min(jobs, max(len(plan), 1)), mp_context=ctx,
-                             initializer=_one_thread) as pool:
+    with worker_pool(jobs, len(plan)) as pool:
         futures = {pool.submit(_run_item, item): i for i, item in enumerate(plan)}
-        from concurrent.futures import as_completed
-
         for done, future in enumerate(as_completed(futures), start=1):
             i = futures[future]
             rows, wall = future.result()

@@ -8,7 +8,7 @@
     fo-envs leaderboard DIR [--plot] [--json]
     fo-envs train ENV_ID [--algo sac|td3|ppo] [--recipe FILE] [--base NAME] [--steps N]
                  [--seed S | --seeds K ... [--jobs N]] [--out DIR]
-    fo-envs reproduce SCENARIO [--json] [--out DIR] [--quick]
+    fo-envs reproduce (SCENARIO | --all) [--summary] [--jobs N] [--json] [--out DIR] [--quick]
     fo-envs bench [ENV_ID] [--steps N] [--json]
 
 ``baselines`` and ``agents`` are imported inside the subcommands, so importing
@@ -186,10 +186,20 @@ def cmd_train(args, parser) -> int:
 
 def cmd_reproduce(args, parser) -> int:
     scenarios = _scenarios()
-    if args.scenario not in scenarios:
+    if args.all == (args.scenario is not None):
+        parser.error("give one SCENARIO or --all, not " + ("both" if args.all else "neither")
+                     + f"; scenarios: {', '.join(scenarios)}")
+    if args.scenario is not None and args.scenario not in scenarios:
         parser.error(f"unknown scenario {args.scenario!r}; valid: {', '.join(scenarios)}")
+    if args.jobs is not None and args.jobs < 1:
+        parser.error(f"--jobs must be >= 1, got {args.jobs}")
     from fo_envs import reproduce
 
+    if args.all or args.summary:  # the claims of one or all reproductions, counted per paper
+        result = reproduce.run_all(None if args.all else [args.scenario], quick=args.quick,
+                                   out_dir=args.out, jobs=args.jobs)
+        reproduce.print_all(result, as_json=args.json, summary_only=args.summary)
+        return 0
     result = reproduce.run(args.scenario, as_json=args.json, out_dir=args.out, quick=args.quick)
     return result if isinstance(result, int) and not isinstance(result, bool) else 0
 
@@ -292,7 +302,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_train, subparser=p)
 
     p = sub.add_parser("reproduce", help="run a paper's case; its numbers beside ours")
-    p.add_argument("scenario", metavar="SCENARIO", help=f"one of: {', '.join(_scenarios())}")
+    p.add_argument("scenario", metavar="SCENARIO", nargs="?",
+                   help=f"one of: {', '.join(_scenarios())}")
+    p.add_argument("--all", action="store_true",
+                   help="run every reproduction (over --jobs processes); print every claim, then "
+                        "the summary")
+    p.add_argument("--summary", action="store_true",
+                   help="print only the claims' summary per paper: how many hold, values within "
+                        "10 %% / 25 %%")
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="processes for --all/--summary (default: the number of cores)")
     p.add_argument("--json", action="store_true",
                    help="print the result (the paper's numbers and ours) as one JSON object, not tables")
     p.add_argument("--out", default="runs/reproduce", metavar="DIR", help="default: runs/reproduce")

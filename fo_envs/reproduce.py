@@ -1,22 +1,31 @@
 """`fo-envs reproduce SCENARIO`: each paper's case with the paper's numbers beside ours.
 
-Results go to stdout (``--json``: one JSON document, nothing else); progress goes to stderr:
-what is running, the scenarios' tqdm bars, the time taken, and MuJoCo's own warnings, which
-MuJoCo would print to stdout. Those are caught here and reported in words on stderr: a
-warning means a case diverged (the env ends that episode with ``diverged``), and the
-scenario says which case it was (e.g. the unstable corner of the SCARA gain grid).
+Every row is a claim (``fo_envs.core.claims``): what kind of statement the paper makes, its
+number, ours, and whether ours holds it. ``run_all`` runs several reproductions over a
+process pool and ``fo_envs.core.claims.summarize`` counts, per paper, how many claims hold.
+
+Results go to stdout (``--json``: one JSON document, nothing else; NaN becomes null);
+progress goes to stderr: what is running, the scenarios' tqdm bars, the time taken, and
+MuJoCo's own warnings, which MuJoCo would print to stdout. Those are caught here and reported
+in words on stderr: a warning means a case diverged (the env ends that episode with
+``diverged``), and the scenario says which case it was (e.g. the unstable corner of the SCARA
+gain grid).
 """
 
 from __future__ import annotations
 
 import importlib
 import json
+import os
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
 from pathlib import Path
 
 import mujoco
 
+from fo_envs.core.claims import claim_text, format_summary, jsonable, num, summarize
 from fo_envs.core.validation import check_choice
 
 #: scenario name -> module with ``run(as_json, out_dir, quick) -> dict``
@@ -31,30 +40,124 @@ SCENARIOS = {
     "ankle": "fo_envs.envs.ankle.reproduce",
 }
 
+#: scenario -> its paper (two scenarios reproduce Sections 2 and 3-4 of one paper)
+PAPERS = {
+    "scara": "Bruzzone & Nodehi 2022 (SCARA, KDHD)",
+    "inertial_axis": "Bruzzone & Bozzini (SCARA, PDD^1/2)",
+    "rrpr": "Bruzzone & Bozzini (SCARA, PDD^1/2)",
+    "puu": "Bruzzone, Fanghella & Basso 2022 (3-PUU)",
+    "hybrid": "Fonseca Ferreira & Tenreiro Machado 2003 (2R hybrid)",
+    "cdpr": "Boumann & Bruckmann 2022 (CDPR)",
+    "vacuum": "Maggi, Mantriota & Reina 2022 (vacuum gripper)",
+    "ankle": "Venkata Sai Prathyush, Ceccarelli & Russo 2022 (CABLEankle)",
+}
+#: the slowest first, so that two workers finish together (full mode, seconds here)
+_LONGEST_FIRST = ("hybrid", "scara", "rrpr", "cdpr", "inertial_axis", "puu", "vacuum", "ankle")
+
 
 def note(message: str) -> None:
     """A progress line on stderr (stdout holds the results only)."""
     print(message, file=sys.stderr, flush=True)
 
 
-def run(scenario: str, as_json: bool = False, out_dir: str | Path = "runs/reproduce",
-        quick: bool = False) -> dict:
-    check_choice("scenario", scenario, tuple(SCENARIOS))
-    note(f"reproduce {scenario}: running the paper's case{' (quick)' if quick else ''}; progress on stderr")
+def _run_module(scenario: str, as_json: bool, out_dir, quick: bool) -> tuple[dict, list[str]]:
+    """The scenario's ``run`` with MuJoCo's warnings caught (returned, not printed)."""
     caught: list[str] = []
     previous = mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(caught.append)  # MuJoCo prints to stdout otherwise
-    t0 = time.perf_counter()
     try:
         module = importlib.import_module(SCENARIOS[scenario])
-        result = module.run(as_json=as_json, out_dir=out_dir, quick=quick)
+        return module.run(as_json=as_json, out_dir=out_dir, quick=quick), caught
     finally:
         mujoco.set_mju_user_warning(previous)
+
+
+def _report_warnings(scenario: str, caught: list[str]) -> None:
     if caught:
         note(f"reproduce {scenario}: MuJoCo warned {len(caught)} time(s) that a simulation became "
              f"unstable (first: {caught[0].strip()!r}); each such episode ended as diverged and "
              "its case is reported as such above, not as a result")
+
+
+def run(scenario: str, as_json: bool = False, out_dir: str | Path = "runs/reproduce",
+        quick: bool = False) -> dict:
+    check_choice("scenario", scenario, tuple(SCENARIOS))
+    note(f"reproduce {scenario}: running the paper's case{' (quick)' if quick else ''}; progress on stderr")
+    t0 = time.perf_counter()
+    result, caught = _run_module(scenario, as_json, out_dir, quick)
+    _report_warnings(scenario, caught)
     note(f"reproduce {scenario}: done in {time.perf_counter() - t0:.1f} s")
     if as_json:
-        print(json.dumps(result, allow_nan=True))
+        print(json.dumps(jsonable(result), allow_nan=False))
     return result
+
+
+def _worker(scenario: str, out_dir: str, quick: bool) -> tuple[str, list[dict], list[str], float]:
+    """One reproduction in a pool process (see ``_timed``), without its progress bars."""
+    os.environ["TQDM_DISABLE"] = "1"  # one line per finished reproduction instead of 8 bars
+    return _timed(scenario, out_dir, quick)
+
+
+def _timed(scenario: str, out_dir: str, quick: bool) -> tuple[str, list[dict], list[str], float]:
+    """One reproduction: its rows (JSON-ready), MuJoCo's warnings and its wall time."""
+    t0 = time.perf_counter()
+    result, caught = _run_module(scenario, True, out_dir, quick)
+    return scenario, jsonable(result["rows"]), caught, time.perf_counter() - t0
+
+
+def run_all(scenarios=None, quick: bool = False, out_dir: str | Path = "runs/reproduce",
+            jobs: int | None = None) -> dict:
+    """Run ``scenarios`` (default: all) over ``jobs`` processes (default: the cores) and return
+    ``{"rows": {scenario: rows}, "summary": ..., "wall_time_s": {...}, "quick": quick}``; one
+    progress line per finished reproduction on stderr. ``jobs=1`` runs them in this process."""
+    scenarios = list(SCENARIOS) if scenarios is None else list(scenarios)
+    for s in scenarios:
+        check_choice("scenario", s, tuple(SCENARIOS))
+    jobs = jobs or os.cpu_count() or 1
+    if jobs < 1:
+        raise ValueError(f"jobs must be >= 1, got {jobs}")
+    order = sorted(scenarios, key=lambda s: _LONGEST_FIRST.index(s) if s in _LONGEST_FIRST else -1)
+    note(f"reproduce: {len(order)} reproductions{' (quick)' if quick else ''} over {min(jobs, len(order))} "
+         f"process(es): {', '.join(order)}")
+    rows, times = {}, {}
+    t0 = time.perf_counter()
+
+    def done(scenario, scen_rows, caught, seconds):
+        rows[scenario], times[scenario] = scen_rows, seconds
+        _report_warnings(scenario, caught)
+        held = sum(r["holds"] is True for r in scen_rows)
+        claims = sum(r["claim"] != "info" for r in scen_rows)
+        note(f"reproduce: [{len(rows)}/{len(order)}] {scenario} done in {seconds:.1f} s "
+             f"({held} of {claims} claims hold; {time.perf_counter() - t0:.0f} s elapsed)")
+
+    if jobs == 1:
+        for s in order:
+            done(*_timed(s, str(out_dir), quick))
+    else:
+        with ProcessPoolExecutor(max_workers=min(jobs, len(order)), mp_context=get_context("spawn")) as pool:
+            futures = [pool.submit(_worker, s, str(out_dir), quick) for s in order]
+            for f in as_completed(futures):
+                done(*f.result())
+    rows = {s: rows[s] for s in scenarios}  # the registry's order, not the finishing order
+    return {"quick": quick, "summary": summarize(rows, PAPERS), "rows": rows,
+            "wall_time_s": {s: times[s] for s in scenarios}}
+
+
+def print_all(result: dict, as_json: bool = False, summary_only: bool = True) -> None:
+    """``run_all``'s result: the summary table (and, unless ``summary_only``, every row first),
+    or one JSON object (``summary_only``: without the rows)."""
+    if as_json:
+        out = {k: v for k, v in result.items() if not (summary_only and k == "rows")}
+        print(json.dumps(jsonable(out), allow_nan=False))
+        return
+    if not summary_only:
+        for scenario, rows in result["rows"].items():
+            print(f"\n{scenario}:")
+            for r in rows:
+                print(f"  {r['case'][:40]:40s} {r['quantity'][:44]:44s} {r['unit'][:9]:>9s} "
+                      f"{num(r['paper']):>9s} {num(r['ours'], '.4g', 'nan'):>10s} "
+                      f"{num(r['diff_pct'], '+.1f', ''):>8s}  {claim_text(r)}")
+        print()
+    print(f"Reproductions as claims{' (quick)' if result['quick'] else ''}: per paper, the claims that "
+          "hold, and the value claims within 10 % and 25 % of the paper's number")
+    print(format_summary(result["summary"]))

@@ -155,8 +155,8 @@ def test_reproduce_quick_run(tmp_path):
 
     res = run("rrpr", as_json=False, out_dir=tmp_path, quick=True)
     assert res["scenario"] == "rrpr"
-    claims = [r for r in res["rows"] if "holds" in r]
-    assert len(claims) == 2 and all(r["holds"] for r in claims)  # Figures 8-9 at both speeds
+    claims = [r for r in res["rows"] if r["case"].endswith("Figures 8-9")]
+    assert len(claims) == 4 and all(r["claim"] == "direction" and r["holds"] for r in claims)  # both speeds
     jvi = [r for r in res["rows"] if r["case"].startswith("joint")]
     assert jvi and all(abs(r["diff_pct"]) < 1.0 for r in jvi)
     assert (tmp_path / "rrpr_tracking_error.png").exists()

@@ -18,9 +18,11 @@ def rows():
 
 
 def test_json_shape_of_table_2(rows):
-    assert len(rows) == 36
+    assert len(rows) == 36 + 2 * 5  # Table 2, then KDHD and KHD vs KD: 4 directions and the ISE ratio
     r = rows[("KD", "ise")]
-    assert set(r) >= {"case", "quantity", "unit", "paper", "ours", "diff_pct"}
+    assert set(r) >= {"case", "quantity", "unit", "claim", "paper", "ours", "tolerance_pct", "diff_pct",
+                      "holds", "note"}
+    assert r["claim"] == "value" and r["tolerance_pct"] == 5.0
     assert r["unit"] == "m^2 s" and r["paper"] == 2.41e-5
     assert r["diff_pct"] == pytest.approx(100 * (r["ours"] - r["paper"]) / r["paper"])
 

@@ -133,7 +133,7 @@ def test_reproduce_schema(tmp_path):
     from fo_envs.reproduce import run
 
     res = run("vacuum", as_json=False, out_dir=tmp_path, quick=True)
-    assert res["scenario"] == "vacuum" and len(res["rows"]) == 18
+    assert res["scenario"] == "vacuum" and len(res["rows"]) == 18 + 1  # Cases I-III and the ranking
     for r in res["rows"]:
         assert {"quantity", "paper", "ours", "diff_pct"} <= set(r) and np.isfinite(r["ours"])
     st = res["solve_time"]

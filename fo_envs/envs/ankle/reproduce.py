@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fo_envs.core.metrics import percent_change
+from fo_envs.core.claims import READ_TOL, claim_row, claim_text, num
 from fo_envs.envs.ankle.env import CableAnkleRehabEnv
 from fo_envs.envs.ankle.model import FOOT_POINTS, ROM_DEG, AnkleGeometry, rotation
 
@@ -100,45 +100,59 @@ def min_norm_loads(m_y: float) -> tuple[np.ndarray, np.ndarray]:
     return np.array(loads), np.array(tmin)
 
 
-def _row(quantity, unit, paper, ours, note=""):
-    return dict(quantity=quantity, unit=unit, paper=paper, ours=float(ours),
-                diff_pct=percent_change(float(ours), paper) if paper is not None else float("nan"),
-                note=note)
+def _row(quantity, unit, paper, ours, claim="info", tol=None, note=""):
+    """A claim row; the case is the mode, the quantity's prefix ("passive: ...")."""
+    case = quantity.split(":")[0].split(",")[0]
+    return claim_row(case, quantity, unit, paper, ours, claim, tol, note=note)
 
 
 def table(results: dict) -> list[dict]:
+    """Sections 5-6's statements as claims: "less than 90 N" and "within 1 N" are bounds; the
+    plain numbers (1-2 digits, read off Figures 9-11) are values within ``READ_TOL``."""
     rows = []
     for mode in ("passive", "resistive"):
         m, s = results[mode]
-        rows.append(_row(f"{mode}: max cable tension", "N", 90.0, m["tension_max"], "paper: below 90 N"))
+        rows.append(_row(f"{mode}: max cable tension", "N", 90.0, m["tension_max"], "upper_bound",
+                         note="paper: less than 90 N"))
         rows.append(_row(f"{mode}: max motor torque (T x radius)", "N m", 1.8, m["motor_torque_max"],
-                         "paper bound: 90 N x 0.02 m"))
+                         "upper_bound", note="paper bound: 90 N x 0.02 m"))
         rows.append(_row(f"{mode}: max motor torque (T x diameter, as the paper)", "N m", 1.8,
-                         2 * m["motor_torque_max"], "paper bound: 90 N x 0.02 m"))
-        rows.append(_row(f"{mode}: max cable-length error", "mm", 2.0, 1e3 * m["cable_length_error_max"]))
+                         2 * m["motor_torque_max"], "upper_bound", note="paper bound: 90 N x 0.02 m"))
+        rows.append(_row(f"{mode}: max cable-length error", "mm", 2.0, 1e3 * m["cable_length_error_max"],
+                         "value", READ_TOL, note="paper: 'a maximum error of 2 mm'"))
         rows.append(_row(f"{mode}: max |ankle load - eq. 7|", "N", 1.0, m["ankle_load_dev_max"],
-                         "paper: fluctuations within 1 N"))
-        rows.append(_row(f"{mode}: min cable tension", "N", None, m["tension_min"], "paper: all > 0"))
+                         "upper_bound",
+                         note="paper: fluctuations within 1 N"))
+        rows.append(_row(f"{mode}: min cable tension", "N", 0.0, m["tension_min"], "lower_bound",
+                         note="paper: all > 0"))
     _, sp = results["passive"]
     _, sr = results["resistive"]
-    rows.append(_row("passive: ankle load at 0 deg", "N", 2.0, sp["ankle_load"][0]))
-    rows.append(_row("passive: ankle load at -40 deg", "N", 8.0, sp["ankle_load"][-1], "paper: below 8 N"))
-    rows.append(_row("passive: max ankle load", "N", 8.0, sp["ankle_load"].max(), "paper: below 8 N"))
+    rows.append(_row("passive: ankle load at 0 deg", "N", 2.0, sp["ankle_load"][0], "value", READ_TOL,
+                     note="paper: 'goes from 2 N'"))
+    rows.append(_row("passive: ankle load at -40 deg", "N", 8.0, sp["ankle_load"][-1], "upper_bound",
+                     note="paper: 'to less than 8 N'"))
+    rows.append(_row("passive: max ankle load", "N", 8.0, sp["ankle_load"].max(), "upper_bound",
+                     note="paper: below 8 N"))
     rows.append(_row("resistive: ankle load at 0 deg", "N", None, sr["ankle_load"][0]))
-    rows.append(_row("resistive: ankle load at -40 deg", "N", 14.0, sr["ankle_load"][-1]))
-    rows.append(_row("resistive: max ankle load", "N", 14.0, sr["ankle_load"].max(), "paper: up to 14 N"))
+    rows.append(_row("resistive: ankle load at -40 deg", "N", 14.0, sr["ankle_load"][-1], "value", READ_TOL,
+                     note="paper: the load rises to 14 N"))
+    rows.append(_row("resistive: max ankle load", "N", 14.0, sr["ankle_load"].max(), "upper_bound",
+                     note="paper: 'a load up to 14 N'"))
     for mode in ("passive", "resistive"):
         m, s = results[f"{mode}_pid_only"]
         note = (f"eq. 8 alone: angle error {np.degrees(m['e_max']):.2f} deg, min tension "
                 f"{m['tension_min']:.2f} N" + (f", leaves the ROM at {s['t'][-1]:.2f} s" if m["rom_violation"]
                                                 else ""))
         rows.append(_row(f"{mode}, no feed-forward: max cable-length error", "mm", 2.0,
-                         1e3 * m["cable_length_error_max"], note))
+                         1e3 * m["cable_length_error_max"], "value", READ_TOL, note=note))
     for label, m_y in (("passive", 0.0), ("resistive", 0.5)):
         loads, tmin = min_norm_loads(m_y)
-        rows.append(_row(f"{label}, eq. 7 pseudo-inverse: ankle load 0 -> -40 deg (at -40)", "N",
-                         8.0 if m_y == 0 else 14.0, loads[-1],
-                         f"at 0 deg {loads[0]:.2f} N; min tension {tmin.min():.2f} N (negative: slack)"))
+        note = f"at 0 deg {loads[0]:.2f} N; min tension {tmin.min():.2f} N (negative: slack)"
+        quantity = f"{label}, eq. 7 pseudo-inverse: ankle load 0 -> -40 deg (at -40)"
+        if m_y == 0:
+            rows.append(_row(quantity, "N", 8.0, loads[-1], "upper_bound", note=note))
+        else:
+            rows.append(_row(quantity, "N", 14.0, loads[-1], "value", READ_TOL, note=note))
     return rows
 
 
@@ -251,11 +265,10 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
         print("  share of foot centres of mass held along the exercise: " + "; ".join(
             f"{g}: passive {v['passive']:.2f}, resistive {v['resistive']:.2f}" for g, v in shares.items()))
         print("\nSection 5 beside ours (0 to -40 deg in 8 s + 2 s; zero residual; corrected geometry)")
-        print(f"{'quantity':62s} {'unit':4s} {'paper':>7s} {'ours':>9s} {'diff %':>8s}  note")
+        print(f"{'quantity':62s} {'unit':4s} {'paper':>7s} {'ours':>9s} {'diff %':>8s}  {'claim':17s} note")
         for r in rows:
-            paper = "-" if r["paper"] is None else f"{r['paper']:.3g}"
-            print(f"{r['quantity']:62s} {r['unit']:4s} {paper:>7s} {r['ours']:9.4g} "
-                  f"{r['diff_pct']:8.1f}  {r['note']}")
+            print(f"{r['quantity']:62s} {r['unit']:4s} {num(r['paper'], '.3g'):>7s} {r['ours']:9.4g} "
+                  f"{num(r['diff_pct'], '8.1f', ''):>8s}  {claim_text(r):17s} {r['note']}")
         print(f"\ncooperative (not simulated in the paper): max tracking error of its own reference "
               f"{np.degrees(coop['e_max']):.3f} deg, lag behind the exercise "
               f"{np.degrees(coop['exercise_error_max']):.2f} deg, max ankle load "

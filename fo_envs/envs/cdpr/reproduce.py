@@ -29,7 +29,7 @@ from tqdm import tqdm
 
 from fo_envs.controllers.cdpr import structure_matrix
 from fo_envs.controllers.nmpc import EmergencyNmpc, NmpcSettings, one_step_cost
-from fo_envs.core.metrics import percent_change
+from fo_envs.core.claims import APPROX_TOL, EXACT, READ_TOL, claim_row, claim_text, num
 from fo_envs.envs.cdpr.env import CableFailureRecoveryEnv
 from fo_envs.envs.cdpr.model import FRAME, CdprParams
 from fo_envs.envs.cdpr.workspace import static_workspace
@@ -57,9 +57,8 @@ def run_case(case: str, **env_kwargs) -> tuple[dict, dict, CableFailureRecoveryE
     return m, env.episode_log(), env
 
 
-def _row(case, quantity, unit, paper, ours, note=""):
-    return dict(case=case, quantity=quantity, unit=unit, paper=paper, ours=float(ours),
-                diff_pct=percent_change(float(ours), paper) if paper is not None else float("nan"), note=note)
+def _row(case, quantity, unit, paper, ours, claim="info", tol=None, note=""):
+    return claim_row(case, quantity, unit, paper, ours, claim, tol, note=note)
 
 
 def replay_states(log: dict, t_break: float, f_warm: np.ndarray, remaining) -> list[tuple]:
@@ -212,52 +211,65 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
     res = {}
     for case in tqdm(cases, desc="cdpr cases"):  # on stderr: stdout holds the results
         res[case] = run_case(case)
+    # Section 4.3: "approximately halved"
     rows = [_row("workspace", "SEW after / before failure", "-", 0.5, post.area_fraction / pre.area_fraction,
-                 "paper: 'approximately halved'; closed-form test on a 101 x 101 grid")]
+                 "ratio", APPROX_TOL, "paper: 'approximately halved'; closed-form test on a 101 x 101 grid")]
     ma, la, _ = res["apd"]
-    rows += [
-        _row("apd", "vx max", "m/s", 1.9, ma["vx_max"]),
-        _row("apd", "vy min", "m/s", -1.8, ma["vy_min"]),
-        _row("apd", "force distribution fails at", "s", 2.25, ma["apd_fault_time"]),
-        _row("apd", "crash", "1 = yes", 1.0, ma["crash"]),
-        _row("apd", "drum speed max", "rad/s", 30.0, ma["dtheta_max"], "paper: '~30 rad/s' when falling"),
+    rows += [  # Section 5.2, read off Figures 6-7
+        _row("apd", "vx max", "m/s", 1.9, ma["vx_max"], "value", READ_TOL, "paper: 'reaches 1.9 m/s'"),
+        _row("apd", "vy min", "m/s", -1.8, ma["vy_min"], "value", READ_TOL, "paper: 'reaches -1.8 m/s'"),
+        _row("apd", "force distribution fails at", "s", 2.25, ma["apd_fault_time"], "value", READ_TOL,
+             "paper: 'at approximately 2.25 s' (3 digits read off Figure 7)"),
+        _row("apd", "crash", "1 = yes", 1.0, ma["crash"], "value", EXACT, "paper: 'finally crashes'"),
+        _row("apd", "drum speed max", "rad/s", 30.0, ma["dtheta_max"], "value", APPROX_TOL,
+             "paper: '~30 rad/s' when falling"),
     ]
     mn, ln, env_n = res["nmpc"]
     stop_abs = mn["time_to_stop"] + mn["break_time"]
     dx = abs(mn["final_x"] - (-0.35))
     dy = abs(mn["final_y"] - 0.65)
-    rows += [
-        _row("nmpc", "crash", "1 = yes", 0.0, mn["crash"]),
-        _row("nmpc", "stopped at (time since start)", "s", 2.0, stop_abs,
+    rows += [  # Section 5.4, Figures 9-10
+        _row("nmpc", "crash", "1 = yes", 0.0, mn["crash"], "value", EXACT,
+             "paper: stopped without collision"),
+        _row("nmpc", "stopped at (time since start)", "s", 2.0, stop_abs, "value", APPROX_TOL,
              f"{mn['time_to_stop']:.3f} s after the failure; paper 'after approx. 2 s'"),
-        _row("nmpc", "vx max", "m/s", None, mn["vx_max"], "paper: 'slightly higher' than the APD's 1.9"),
-        _row("nmpc", "vy min", "m/s", -0.9, mn["vy_min"], "paper: 'nearly halved' from the APD's -1.8"),
-        _row("nmpc", "cable 3 peak over f_max", "N", 20.0, mn["f_peak_3"] - p.f_max),
-        _row("nmpc", "cable 4 peak over f_max", "N", 50.0, mn["f_peak_4"] - p.f_max),
-        _row("nmpc", "drum speed max", "rad/s", 50.0, mn["dtheta_max"]),
-        _row("nmpc", "horizontal / vertical distance", "-", 2.0, dx / dy if dy > 0 else float("nan")),
-        _row("nmpc", "final pose in post-failure SEW", "1 = yes", 1.0, mn["final_in_sew"]),
+        _row("nmpc", "vx max minus the APD's", "m/s", 1.0, mn["vx_max"] - ma["vx_max"], "direction",
+             f"ours {mn['vx_max']:.3g} vs {ma['vx_max']:.3g} m/s; paper: 'slightly higher' than the APD's"),
+        _row("nmpc", "vy min / the APD's", "-", 0.5, mn["vy_min"] / ma["vy_min"], "ratio", APPROX_TOL,
+             f"ours {mn['vy_min']:.3g} vs {ma['vy_min']:.3g} m/s; paper: 'nearly halved' (-0.9 of -1.8)"),
+        _row("nmpc", "cable 3 peak over f_max", "N", 20.0, mn["f_peak_3"] - p.f_max, "value", READ_TOL,
+             "paper: 'exceeds the ... boundaries by 20 N'"),
+        _row("nmpc", "cable 4 peak over f_max", "N", 50.0, mn["f_peak_4"] - p.f_max, "value", READ_TOL,
+             "paper: 'exceeds the cable force boundaries by 50 N'"),
+        _row("nmpc", "drum speed max", "rad/s", 50.0, mn["dtheta_max"], "value", APPROX_TOL,
+             "paper: 'up to ~50 rad/s'"),
+        _row("nmpc", "horizontal / vertical distance", "-", 2.0, dx / dy if dy > 0 else float("nan"),
+             "ratio", APPROX_TOL, "paper: 'covering double the distance in the horizontal direction'"),
+        _row("nmpc", "final pose in post-failure SEW", "1 = yes", 1.0, mn["final_in_sew"], "value", EXACT,
+             "paper: 'dragged into the remaining workspace'"),
     ]
     if "nmpc_slsqp10" in res:
         m10 = res["nmpc_slsqp10"][0]
-        rows += [
-            _row("nmpc_slsqp10", "crash", "1 = yes", 0.0, m10["crash"]),
+        rows += [  # Section 5.5, Figures 11-12
+            _row("nmpc_slsqp10", "crash", "1 = yes", 0.0, m10["crash"], "value", EXACT),
             _row("nmpc_slsqp10", "stopped at (time since start)", "s", 2.15,
-                 m10["time_to_stop"] + m10["break_time"]),
+                 m10["time_to_stop"] + m10["break_time"], "value", READ_TOL,
+                 "paper: '~ 2.15 s' (3 digits read off Figure 11)"),
             _row("nmpc_slsqp10", "cable 3 peak minus default NMPC's", "N", 30.0,
-                 m10["f_peak_3"] - res["nmpc_slsqp"][0]["f_peak_3"], "paper: 'roughly 30 N higher'"),
+                 m10["f_peak_3"] - res["nmpc_slsqp"][0]["f_peak_3"], "value", APPROX_TOL,
+                 "paper: 'roughly 30 N higher'"),
         ]
     for case in ("nmpc_h20_ke", "nmpc_h20_static", "nmpc_h20_rest"):
-        if case in res:
+        if case in res:  # not in the paper: ours alone
             mh = res[case][0]
             rows += [
                 _row(case, "crash", "1 = yes", None, mh["crash"]),
                 _row(case, "time to stop after the failure", "s", None, mh["time_to_stop"],
-                     "nan: not at rest within 6 s"),
+                     note="nan: not at rest within 6 s"),
                 _row(case, "final pose in post-failure SEW", "1 = yes", None, mh["final_in_sew"],
-                     "the closed-form (conservative) SEW"),
+                     note="the closed-form (conservative) SEW"),
                 _row(case, "final pose statically feasible", "1 = yes", None, mh["final_statically_feasible"],
-                     "exact test: some forces in [f_min, f_max] hold it"),
+                     note="exact test: some forces in [f_min, f_max] hold it"),
                 _row(case, "slack time cable 4", "s", None, mh["slack_time_4"]),
                 _row(case, "NMPC cycle mean (in the episode)", "ms", None, mh["solve_time_mean_us"] * 1e-3),
             ]
@@ -268,15 +280,21 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
     if quick:
         states = states[:600]
     timing = time_solvers(states, p.anchor_matrix, p.mass, remaining)
+    # Section 5.5, Figure 13: the paper's fmincon cycle times on an i7-8700. Our solvers are
+    # chosen to be faster, so the claim is a bound: no slower than the paper's cycle
+    fmincon = "paper: fmincon, i7-8700, default settings"
     rows += [
-        _row("timing", "NMPC cycle mean (DAQP)", "ms", 6.26, timing["daqp"]["mean_us"] * 1e-3,
-             "paper: fmincon, i7-8700, default settings"),
+        _row("timing", "NMPC cycle mean (DAQP)", "ms", 6.26, timing["daqp"]["mean_us"] * 1e-3, "upper_bound",
+             note=fmincon),
         _row("timing", "NMPC cycle p99 (DAQP)", "ms", None, timing["daqp"]["p99_us"] * 1e-3),
-        _row("timing", "NMPC cycle max (DAQP)", "ms", 25.0, timing["daqp"]["max_us"] * 1e-3,
-             "paper: 2.5 to 25 ms while moving"),
-        _row("timing", "NMPC cycle mean (SLSQP)", "ms", 6.26, timing["slsqp"]["mean_us"] * 1e-3),
-        _row("timing", "NMPC cycle max (SLSQP)", "ms", 25.0, timing["slsqp"]["max_us"] * 1e-3),
-        _row("timing", "NMPC cycle mean (SLSQP, 10 it.)", "ms", 5.84, timing["slsqp10"]["mean_us"] * 1e-3),
+        _row("timing", "NMPC cycle max (DAQP)", "ms", 25.0, timing["daqp"]["max_us"] * 1e-3, "upper_bound",
+             note="paper: 2.5 to 25 ms while moving"),
+        _row("timing", "NMPC cycle mean (SLSQP)", "ms", 6.26, timing["slsqp"]["mean_us"] * 1e-3,
+             "upper_bound", note=fmincon),
+        _row("timing", "NMPC cycle max (SLSQP)", "ms", 25.0, timing["slsqp"]["max_us"] * 1e-3, "upper_bound",
+             note="paper: 2.5 to 25 ms while moving"),
+        _row("timing", "NMPC cycle mean (SLSQP, 10 it.)", "ms", 5.84, timing["slsqp10"]["mean_us"] * 1e-3,
+             "upper_bound", note="paper: fmincon limited to 10 iterations"),
     ]
     result = {"scenario": "cdpr", "rows": rows, "timing": timing, "budget_ms": BUDGET_MS,
               "metrics": {c: r[0] for c, r in res.items()}}
@@ -294,11 +312,11 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
 
 
 def _print(rows, timing) -> None:
-    print(f"{'case':<14}{'quantity':<36}{'unit':>8}{'paper':>10}{'ours':>11}{'diff %':>9}  note")
+    print(f"{'case':<16}{'quantity':<36}{'unit':>8}{'paper':>10}{'ours':>11}{'diff %':>9}  "
+          f"{'claim':<18}note")
     for r in rows:
-        paper = "-" if r["paper"] is None else f"{r['paper']:.3g}"
-        diff = "" if not np.isfinite(r["diff_pct"]) else f"{r['diff_pct']:+.0f}"
-        print(f"{r['case']:<14}{r['quantity']:<36}{r['unit']:>8}{paper:>10}{r['ours']:>11.4g}{diff:>9}  "
+        print(f"{r['case']:<16}{r['quantity']:<36}{r['unit']:>8}{num(r['paper'], '.3g'):>10}"
+              f"{num(r['ours'], '.4g', 'nan'):>11}{num(r['diff_pct'], '+.0f', ''):>9}  {claim_text(r):<18}"
               f"{r['note']}")
     print("\nNMPC cycle time (us), gc disabled, same problems for each solver:")
     for name, t in timing.items():

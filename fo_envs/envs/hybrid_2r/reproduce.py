@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fo_envs.core.metrics import percent_change
+from fo_envs.core.claims import TABLE_TOL, claim_row, claim_text, num
 from fo_envs.envs.hybrid_2r.env import SETTLING_FRACTION, HybridForce2REnv
 
 PULSE_START = 0.1  # s
@@ -68,10 +68,10 @@ def tables(quick: bool = False, **env_kwargs) -> tuple[list[dict], list[dict]]:
             case = f"{jm} {_LABEL[ctrl]}"
             for q, p in zip(QUANTITIES, paper, strict=True):
                 ours = float("nan") if m["diverged"] else m[f"{loop}_{q}"]
-                rows.append(dict(
-                    table=table, case=case, quantity=f"{pulse} {q}",
-                    unit={"po_pct": "%", "e_ss": unit}.get(q, "s"), paper=p, ours=ours,
-                    diff_pct=percent_change(ours, p), diverged=m["diverged"]))
+                # Tables I-II print 2-4 significant digits
+                rows.append(claim_row(
+                    case, f"{pulse} {q}", {"po_pct": "%", "e_ss": unit}.get(q, "s"), p, ours, "value",
+                    TABLE_TOL, note="diverged" if m["diverged"] else "", table=table, diverged=m["diverged"]))
             other = "f" if loop == "y" else "y"
             extra.append(dict(
                 table=table, case=case, contact_loss_time=m["contact_loss_time"],
@@ -84,11 +84,11 @@ def _print(rows, extra, length):
     print(f"Tables I-II, paper beside ours (pulse of 0.1 m / 0.1 N for {length:g} s; settling band "
           f"{100 * SETTLING_FRACTION:g} % of the pulse around the final value; zero residual)")
     print(f"{'table':5s} {'case':14s} {'quantity':24s} {'unit':4s} {'paper':>10s} {'ours':>10s} "
-          f"{'diff %':>9s}")
+          f"{'diff %':>9s}  claim")
     for r in rows:
         print(f"{r['table']:5s} {r['case']:14s} {r['quantity']:24s} {r['unit']:4s} "
-              f"{r['paper']:10.4g} {r['ours']:10.4g} {r['diff_pct']:9.1f}"
-              + ("  (diverged)" if r["diverged"] else ""))
+              f"{r['paper']:10.4g} {num(r['ours'], '10.4g'):>10s} {num(r['diff_pct'], '9.1f', ''):>9s}  "
+              f"{claim_text(r)}" + ("  (diverged)" if r["diverged"] else ""))
     print("\nNot in the paper: contact lost (s), peak force (N), largest deviation of the other loop "
           "(N or m), ICE (N^2 m^2 s), peak torque (N m)")
     for e in extra:
@@ -240,8 +240,9 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
               "pulse_length": length, "settling_band_fraction": SETTLING_FRACTION}
     if not as_json:
         _print(rows, extra, length)
-        agree = [r for r in rows if np.isfinite(r["diff_pct"]) and abs(r["diff_pct"]) <= 25]
-        print(f"\n{len(agree)} of {len(rows)} entries within 25 % of the paper's.")
+        agree = [r for r in rows if r["diff_pct"] is not None and abs(r["diff_pct"]) <= 25]
+        print(f"\n{len(agree)} of {len(rows)} entries within 25 % of the paper's; "
+              f"{sum(r['holds'] for r in rows)} within their {TABLE_TOL:g} % tolerance.")
     if not quick:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)

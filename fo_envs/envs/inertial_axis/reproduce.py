@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from fo_envs.controllers.pdd import OVERSHOOT_TOL, SETTLING_BAND, TABLE_I, step_response, tune_xi
+from fo_envs.core.claims import APPROX_TOL, TABLE_TOL, claim_row, claim_text, num
 from fo_envs.core.metrics import percent_change
 from fo_envs.envs.inertial_axis.env import InertialAxisEnv
 
@@ -45,25 +46,24 @@ def table_i(wn_t: float, sigma: float, tol: float = OVERSHOOT_TOL) -> list[dict]
     """Table I's xi per gain set (paper vs ours), the settling times and their reduction."""
     rows = []
     xis = {g: tune_xi(gamma, wn_t, sigma, tol=tol) for g, (_, gamma) in TABLE_I.items()}
-    for g, (xi_paper, gamma) in TABLE_I.items():
-        rows.append(dict(case=f"set {g}", quantity="xi", unit="1", paper=xi_paper, ours=xis[g],
-                         diff_pct=percent_change(xis[g], xi_paper), gamma=gamma))
+    for g, (xi_paper, gamma) in TABLE_I.items():  # Table I prints xi to 2-3 digits
+        rows.append(claim_row(f"set {g}", "xi", "1", xi_paper, xis[g], "value", TABLE_TOL, gamma=gamma))
     ts = {}
     for g in TABLE_I:
         m_paper = env_episode(g)  # Table I's printed xi
         m_ours = env_episode(g, xi=xis[g])  # our tuned xi
         ts[g] = (m_paper["settling_time"], m_ours["settling_time"])
-        rows.append(dict(case=f"set {g}", quantity="settling_time (printed xi)", unit="s", paper=float("nan"),
-                         ours=m_paper["settling_time"], diff_pct=float("nan"),
-                         overshoot_pct=m_paper["overshoot_pct"], effort_max=m_paper["effort_max"]))
-        rows.append(dict(case=f"set {g}", quantity="settling_time (tuned xi)", unit="s", paper=float("nan"),
-                         ours=m_ours["settling_time"], diff_pct=float("nan"),
-                         overshoot_pct=m_ours["overshoot_pct"], effort_max=m_ours["effort_max"]))
+        for label, m in (("printed xi", m_paper), ("tuned xi", m_ours)):
+            rows.append(claim_row(
+                f"set {g}", f"settling_time ({label})", "s", None, m["settling_time"], "info",
+                note=f"overshoot {m['overshoot_pct']:.2g} %, peak torque {m['effort_max']:.4g} N m",
+                overshoot_pct=m["overshoot_pct"], effort_max=m["effort_max"]))
     for i, label in ((0, "printed xi"), (1, "tuned xi")):
         red = percent_change(ts[4][i], ts[0][i])
-        rows.append(dict(case="set 4 vs set 0", quantity=f"settling_time change ({label})", unit="%",
-                         paper=PAPER_SETTLING_REDUCTION_PCT, ours=red,
-                         diff_pct=percent_change(red, PAPER_SETTLING_REDUCTION_PCT)))
+        # "up to about -40%": a figure the paper qualifies ("about")
+        rows.append(claim_row("set 4 vs set 0", f"settling_time change ({label})", "%",
+                              PAPER_SETTLING_REDUCTION_PCT, red, "value", APPROX_TOL,
+                              note="paper: 'up to about -40%'"))
     return rows
 
 
@@ -160,15 +160,11 @@ def _print_table(rows: list[dict], d: dict) -> None:
           f"sigma = {d['sigma']:.4f} (wn = {d['wn']:g} rad/s, T = {d['T']:g} s, alpha_max = "
           f"{d['alpha_max']:.4g} rad/s^2, step = {d['step']:g} rad; overshoot tolerance "
           f"{OVERSHOOT_TOL:g} of the step)")
-    print(f"{'case':15s} {'quantity':36s} {'unit':4s} {'paper':>8s} {'ours':>9s} {'diff %':>8s}  note")
+    print(f"{'case':15s} {'quantity':36s} {'unit':4s} {'paper':>8s} {'ours':>9s} {'diff %':>8s}  "
+          f"{'claim':18s} note")
     for r in rows:
-        note = ""
-        if "overshoot_pct" in r:
-            note = f"overshoot {r['overshoot_pct']:.2g} %, peak torque {r['effort_max']:.4g} N m"
-        paper = "" if not np.isfinite(r["paper"]) else f"{r['paper']:8.3g}"
-        diff = "" if not np.isfinite(r["diff_pct"]) else f"{r['diff_pct']:8.1f}"
-        print(f"{r['case']:15s} {r['quantity']:36s} {r['unit']:4s} {paper:>8s} {r['ours']:9.4g} "
-              f"{diff:>8s}  {note}")
+        print(f"{r['case']:15s} {r['quantity']:36s} {r['unit']:4s} {num(r['paper'], '8.3g', ''):>8s} "
+              f"{r['ours']:9.4g} {num(r['diff_pct'], '8.1f', ''):>8s}  {claim_text(r):18s} {r['note']}")
 
 
 def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bool = False) -> dict:

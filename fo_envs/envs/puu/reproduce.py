@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fo_envs.core.claims import IDENTITY_TOL, TABLE_TOL, claim_row, claim_text, num
 from fo_envs.core.fractional import gl_weight_sum
 from fo_envs.core.metrics import percent_change
 from fo_envs.envs.puu.env import PuuContactEnv
@@ -79,13 +80,18 @@ def table_3(quick: bool = False, **env_kwargs) -> tuple[list[dict], dict]:
             val = float("nan") if m["diverged"] else m[key] * factor
             ours[(cmp_, t_ramp, ctrl)][q] = val
             paper = PAPER_TABLE_3[(cmp_, t_ramp, ctrl)][q]
-            row = dict(case=_label(cmp_, t_ramp, ctrl), quantity=q, unit=unit, paper=paper, ours=val,
-                       diff_pct=percent_change(val, paper))
-            note = NOTES.get((f"{t_ramp:g}", ctrl))
-            if note:
-                row["note"] = note
-            rows.append(row)
+            # Table 3 prints 2-5 significant digits
+            rows.append(claim_row(_label(cmp_, t_ramp, ctrl), q, unit, paper, val, "value", TABLE_TOL,
+                                  note=NOTES.get((f"{t_ramp:g}", ctrl), "")))
     return rows, ours
+
+
+def average_rows(avg_ours: dict) -> list[dict]:
+    """Section 5.2's averages as what they claim: the sign of KDHD's change against KD (its
+    numbers are means over Table 3 that the table itself does not reproduce, docs/puu.md)."""
+    return [claim_row("KDHD vs KD, mean over the cases", f"{g} change", "%", float(np.sign(v)), avg_ours[g],
+                      "direction", note=f"Section 5.2: {v:+.1f} % on average")
+            for g, v in PAPER_AVERAGES.items()]
 
 
 def averages(table: dict) -> dict:
@@ -116,10 +122,10 @@ def steady_states(**env_kwargs) -> list[dict]:
                 ref, what = env.commanded_displacement, "F/k (K^-1 F)"
             for i, c in enumerate("xyz"):
                 ours = float("nan") if m["diverged"] else m[f"x_ss_{c}"] * 1e3
-                rows.append(dict(case=f"{case} {ctrl.upper()}", quantity=f"x_ss_{c}", unit="mm",
-                                 paper=float(ref[i] * 1e3), ours=ours,
-                                 diff_pct=percent_change(ours, ref[i] * 1e3),
-                                 reference=what, commanded_mm=float(env.commanded_displacement[i] * 1e3)))
+                # an identity of the statics (Section 5.2, eq. 24): exact in the paper
+                rows.append(claim_row(f"{case} {ctrl.upper()}", f"x_ss_{c}", "mm", float(ref[i] * 1e3), ours,
+                                      "value", IDENTITY_TOL, note=f"reference: {what}", reference=what,
+                                      commanded_mm=float(env.commanded_displacement[i] * 1e3)))
     return rows
 
 
@@ -134,32 +140,32 @@ def contact_rows(**env_kwargs) -> list[dict]:
     for ctrl in ("kd", "kdhd", "kdhdc"):
         m, _ = run_episode(ctrl, case="contact", comparison="II", metrics_every_substep=False, **env_kwargs)
         ref = m["contact_force_impedance_hold"]
-        rows.append(dict(case=f"contact {ctrl.upper()}", quantity="contact_force_hold", unit="N",
-                         paper=ref, ours=m["contact_force_hold"],
-                         diff_pct=percent_change(m["contact_force_hold"], ref),
-                         reference="n . K (x - x_d) (commanded impedance)",
-                         contact_force_max=m["contact_force_max"]))
+        rows.append(claim_row(f"contact {ctrl.upper()}", "contact_force_hold", "N", None,
+                              m["contact_force_hold"], "info",
+                              note=f"beyond the paper; the commanded impedance n . K (x - x_d): {ref:.3f} N",
+                              impedance_force=ref, contact_force_max=m["contact_force_max"]))
     return rows
 
 
-def _print(rows, avg_paper_table, avg_ours, ss):
+def _print(rows, avg_paper_table, avg_ours, ss, avg_rows):
     print("Table 3 (case A), paper beside ours; forces in N, E_tot in N^2 s, errors in mm, IAE in mm s,")
     print("settling time to within 2 % (2 mm) after phase 1, in s")
-    print(f"{'case':24s} {'quantity':10s} {'unit':6s} {'paper':>9s} {'ours':>9s} {'diff %':>7s}")
+    print(f"{'case':24s} {'quantity':10s} {'unit':6s} {'paper':>9s} {'ours':>9s} {'diff %':>7s}  claim")
     for r in rows:
-        flag = "  *" if "note" in r else ""
+        flag = "  *" if r["note"] else ""
         print(f"{r['case']:24s} {r['quantity']:10s} {r['unit']:6s} {r['paper']:9.4g} {r['ours']:9.4g} "
-              f"{r['diff_pct']:7.1f}{flag}")
-    if any("note" in r for r in rows):
-        print("* " + next(r["note"] for r in rows if "note" in r))
-    print("\nKDHD against KD, average change (%): paper's text | from the paper's Table 3 | ours")
-    for g, v in PAPER_AVERAGES.items():
-        print(f"  {g:8s} {v:7.1f} | {avg_paper_table[g]:7.1f} | {avg_ours[g]:7.1f}")
+              f"{num(r['diff_pct'], '7.1f', ''):>7s}  {claim_text(r)}{flag}")
+    if any(r["note"] for r in rows):
+        print("* " + next(r["note"] for r in rows if r["note"]))
+    print("\nKDHD against KD, average change (%): paper's text | from the paper's Table 3 | ours | claim")
+    for (g, v), r in zip(PAPER_AVERAGES.items(), avg_rows, strict=True):
+        print(f"  {g:8s} {v:7.1f} | {avg_paper_table[g]:7.1f} | {avg_ours[g]:7.1f} | {claim_text(r)}")
     print("\nCases B and C (comparison II): steady-state displacement (mm)")
-    print(f"{'case':10s} {'axis':6s} {'reference':>10s} {'ours':>10s} {'diff %':>8s}  reference is")
+    print(f"{'case':10s} {'axis':6s} {'reference':>10s} {'ours':>10s} {'diff %':>8s}  {'claim':16s} "
+          "reference is")
     for r in ss:
         print(f"{r['case']:10s} {r['quantity']:6s} {r['paper']:10.4f} {r['ours']:10.4f} "
-              f"{r['diff_pct']:8.3f}  {r['reference']}")
+              f"{num(r['diff_pct'], '8.3f', ''):>8s}  {claim_text(r):16s} {r['reference']}")
 
 
 def _plot(out: Path, **env_kwargs) -> list[str]:
@@ -217,17 +223,18 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
     paper_keys = [k for k in PAPER_TABLE_3 if k in ours]
     avg_paper_table = averages({k: PAPER_TABLE_3[k] for k in paper_keys})
     avg_ours = averages(ours)
+    avg_rows = average_rows(avg_ours)
     result: dict = {
-        "scenario": "puu", "rows": rows + ss + contact,
+        "scenario": "puu", "rows": rows + avg_rows + ss + contact,
         "averages": {"paper_text": PAPER_AVERAGES, "paper_table": avg_paper_table, "ours": avg_ours},
     }
     if not as_json:
-        _print(rows, avg_paper_table, avg_ours, ss)
+        _print(rows, avg_paper_table, avg_ours, ss, avg_rows)
         print("\nBeyond the paper: pressing on a compliant surface (5e4 N/m), comparison II, force (N)")
         print(f"{'case':14s} {'impedance':>10s} {'ours':>10s} {'diff %':>8s} {'peak':>8s}")
         for r in contact:
-            print(f"{r['case']:14s} {r['paper']:10.3f} {r['ours']:10.3f} {r['diff_pct']:8.2f} "
-                  f"{r['contact_force_max']:8.1f}")
+            print(f"{r['case']:14s} {r['impedance_force']:10.3f} {r['ours']:10.3f} "
+                  f"{percent_change(r['ours'], r['impedance_force']):8.2f} {r['contact_force_max']:8.1f}")
     if not quick:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)

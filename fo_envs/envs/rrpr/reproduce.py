@@ -5,8 +5,8 @@ recomputed by the no-overshoot criterion, the tracking error of gain sets a-f at
 
 Every tracking number comes from ``ScaraIsoPathEnv`` with zero residual (the classical
 controller), metrics at every 1 ms physics step. The paper prints no tracking numbers (only
-the figures, which the text does not give), so those rows have ``paper = nan`` and a
-``holds`` flag for the claim; the joint-vs-inverse rows put the joint-based value in the
+the figures, which the text does not give), so those rows are ``info`` and the figures'
+claim is a ``direction`` row; the joint-vs-inverse rows put the joint-based value in the
 ``paper`` column, because the paper's claim is that the two are equal.
 """
 
@@ -26,6 +26,7 @@ from fo_envs.controllers.rrpr import (
     TABLE_III,
     WN,
 )
+from fo_envs.core.claims import EXACT, READ_TOL, TABLE_TOL, claim_row, claim_text, num
 from fo_envs.core.metrics import percent_change
 from fo_envs.envs.rrpr.env import ScaraIsoPathEnv
 
@@ -56,8 +57,8 @@ def table_iii(sigma: float = SIGMA_FIT, wn_t: float = WN * SAMPLING_T) -> list[d
     rows = []
     for gs, (xi, gamma) in TABLE_III.items():
         ours = tune_xi(gamma, wn_t, sigma)
-        rows.append(dict(case=f"gain set {gs} (gamma = {gamma:g})", quantity="xi", unit="1", paper=xi,
-                         ours=ours, diff_pct=percent_change(ours, xi)))
+        # Table III prints xi to 2 digits after the point
+        rows.append(claim_row(f"gain set {gs} (gamma = {gamma:g})", "xi", "1", xi, ours, "value", TABLE_TOL))
     return rows
 
 
@@ -81,15 +82,17 @@ def tracking(speeds=SPEEDS) -> tuple[list[dict], dict]:
             curves[(v, gs)] = (t, en)
             emax[gs] = m["e_norm_max_path"]
             for q, key in (("e_max", "e_norm_max_path"), ("e_rms", "e_norm_rms_path")):
-                rows.append(dict(case=f"v = {v} m/s, gain set {gs}", quantity=q, unit="mm",
-                                 paper=float("nan"), ours=1e3 * m[key], diff_pct=float("nan")))
-            rows.append(dict(case=f"v = {v} m/s, gain set {gs}", quantity="saturation_time", unit="s",
-                             paper=float("nan"), ours=m["saturation_time"], diff_pct=float("nan")))
-        vals = [emax[g] for g in GAIN_SETS]
-        rows.append(dict(case=f"v = {v} m/s, Figures 8-9", quantity="e_max(f) vs e_max(a)", unit="%",
-                         paper=float("nan"), ours=percent_change(emax["f"], emax["a"]), diff_pct=float("nan"),
-                         holds=bool(np.all(np.diff(vals) < 0)),
-                         claim="the max tracking error falls from a to f (strictly, set by set)"))
+                rows.append(claim_row(f"v = {v} m/s, gain set {gs}", q, "mm", None, 1e3 * m[key], "info"))
+            rows.append(claim_row(f"v = {v} m/s, gain set {gs}", "saturation_time", "s", None,
+                                  m["saturation_time"], "info"))
+        vals = np.array([emax[g] for g in GAIN_SETS])
+        rows.append(claim_row(f"v = {v} m/s, Figures 8-9", "e_max(f) vs e_max(a)", "%", -1.0,
+                              percent_change(emax["f"], emax["a"]), "direction",
+                              note="the max tracking error falls from gain set a to f"))
+        # negative iff e_max falls strictly from each gain set to the next
+        rows.append(claim_row(f"v = {v} m/s, Figures 8-9", "largest change of e_max from a set to the next",
+                              "mm", -1.0, 1e3 * float(np.max(np.diff(vals))), "direction",
+                              note="the max tracking error falls set by set, a to f"))
     return rows, curves
 
 
@@ -102,9 +105,11 @@ def joint_vs_inverse(speeds=SPEEDS, gain_sets=("a", "f")) -> list[dict]:
             quantities = (("e_max", "e_norm_max_path", 1e3, "mm"), ("e_rms", "e_norm_rms_path", 1e3, "mm"),
                           ("ice", "ice", 1.0, "N^2 m^2 s"))
             for q, key, f, unit in quantities:
-                rows.append(dict(case=f"joint (paper col.) vs inverse_jacobian, v = {v}, set {gs}",
-                                 quantity=q, unit=unit, paper=f * mj[key], ours=f * mi[key],
-                                 diff_pct=percent_change(mi[key], mj[key])))
+                # Section 3: the joint-based results "are equal to" the inverse Jacobian's, shown
+                # only as the paper's plots: equal to a plot's resolution
+                rows.append(claim_row(f"joint (paper col.) vs inverse_jacobian, v = {v}, set {gs}", q, unit,
+                                      f * mj[key], f * mi[key], "value", READ_TOL,
+                                      note="paper: the joint-based results equal the inverse Jacobian's"))
     return rows
 
 
@@ -127,9 +132,9 @@ def _map_rows(mp: dict) -> list[dict]:
     rows = []
     for h, khd in enumerate(mp["khd"][1:], start=1):
         lower = float(np.mean(err[h] < err[0]))
-        rows.append(dict(case=f"Figure 10, Khd = {khd:g} vs 0", quantity="grid points with lower e_max",
-                         unit="%", paper=100.0, ours=100 * lower, diff_pct=percent_change(100 * lower, 100.0),
-                         holds=lower == 1.0, claim="the half-derivative term reduces the max tracking error"))
+        rows.append(claim_row(f"Figure 10, Khd = {khd:g} vs 0", "grid points with lower e_max", "%", 100.0,
+                              100 * lower, "value", EXACT,
+                              note="the half-derivative term reduces the max tracking error (everywhere)"))
     return rows
 
 
@@ -172,11 +177,10 @@ def _plot_map(path: Path, mp: dict) -> None:
 
 
 def _print(rows: list[dict]) -> None:
-    print(f"{'case':58s} {'quantity':28s} {'unit':9s} {'paper':>10s} {'ours':>10s} {'diff %':>8s}")
+    print(f"{'case':58s} {'quantity':28s} {'unit':9s} {'paper':>10s} {'ours':>10s} {'diff %':>8s}  claim")
     for r in rows:
-        extra = "" if "holds" not in r else f"  claim holds: {r['holds']}"
-        print(f"{r['case']:58s} {r['quantity']:28s} {r['unit']:9s} {r['paper']:10.4g} {r['ours']:10.4g} "
-              f"{r['diff_pct']:8.2f}{extra}")
+        print(f"{r['case']:58s} {r['quantity']:28s} {r['unit']:9s} {num(r['paper'], '10.4g', ''):>10s} "
+              f"{num(r['ours'], '10.4g'):>10s} {num(r['diff_pct'], '8.2f', ''):>8s}  {claim_text(r)}")
 
 
 def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bool = False) -> dict:

@@ -19,6 +19,7 @@ from fo_envs.controllers.cartesian import (
     SCARA_K_XYZ_PRINTED,
     scara_gains,
 )
+from fo_envs.core.claims import TABLE_TOL, claim_row, claim_text, num
 from fo_envs.core.metrics import percent_change
 from fo_envs.envs.scara.env import ScaraTrackingEnv
 from fo_envs.envs.scara.stability import LOOP_DERIVATIVES, cartesian_mass, spectral_radius
@@ -53,6 +54,8 @@ QUANTITIES = {  # name -> (metrics key, unit, factor from SI)
 # ICE is not in Table 2: the KDHD and KHD rows share KD's ICE by construction (Section 5).
 _ORDER = ["e_x_max", "e_y_max", "e_z_max", "e_x_mean", "e_y_mean", "e_z_mean",
           "tau_1_max", "tau_2_max", "tau_3_max", "tau_4_max", "ise", "ice"]
+#: the paper's conclusion (Section 6): the half-derivative lowers ISE and the mean errors
+_DIRECTION_QUANTITIES = ("ise", "e_x_mean", "e_y_mean", "e_z_mean")
 
 
 def run_case(controller: str, d_xyz: float, hd_xyz: float, **env_kwargs) -> dict:
@@ -65,7 +68,8 @@ def run_case(controller: str, d_xyz: float, hd_xyz: float, **env_kwargs) -> dict
 
 def table_2(**env_kwargs) -> list[dict]:
     """Table 2's rows: the paper's value, ours and the difference; and, as the paper's own
-    percentage columns do, each controller's change with respect to KD (paper vs ours)."""
+    percentage columns do, each controller's change with respect to KD (paper vs ours).
+    Then the paper's point as direction claims: KDHD and KHD lower ISE and the mean errors."""
     rows = []
     ours_by_case: dict[str, dict[str, float]] = {}
     for case, (ctrl, d, hd) in CASES.items():
@@ -78,12 +82,26 @@ def table_2(**env_kwargs) -> list[dict]:
                 ours = 0.0  # zero to round-off (tau_4: the rotation is decoupled, docs/scara.md)
             ours_by_case[case][q] = ours
             paper = PAPER_TABLE_2[case][q]
-            rows.append(dict(
-                case=case, quantity=q, unit=unit, paper=paper, ours=ours,
-                diff_pct=percent_change(ours, paper),
+            # Table 2 prints 3-4 significant digits; ICE 44,200 is Section 5's number (3 digits)
+            rows.append(claim_row(
+                case, q, unit, paper, ours, "value", TABLE_TOL,
+                note="Section 5's ICE of KD (not in Table 2)" if q == "ice" else "",
                 paper_vs_kd_pct=percent_change(paper, PAPER_TABLE_2["KD"][q]),
                 ours_vs_kd_pct=percent_change(ours, ours_by_case["KD"][q]), diverged=m["diverged"],
             ))
+    for case in ("KDHD", "KHD"):
+        for q in _DIRECTION_QUANTITIES:
+            paper = float(np.sign(PAPER_TABLE_2[case][q] - PAPER_TABLE_2["KD"][q]))
+            rows.append(claim_row(
+                f"{case} vs KD", f"{q} change", "%", paper, percent_change(ours_by_case[case][q],
+                                                                           ours_by_case["KD"][q]),
+                "direction", note=f"Table 2: {case} {'raises' if paper > 0 else 'lowers'} {q} against KD"))
+        # the paper's headline (Section 5): ISE against KD's at the same ICE, a ratio of two
+        # Table 2 entries (3 digits each)
+        rows.append(claim_row(
+            f"{case} vs KD", "ise ratio", "1", PAPER_TABLE_2[case]["ise"] / PAPER_TABLE_2["KD"]["ise"],
+            ours_by_case[case]["ise"] / ours_by_case["KD"]["ise"], "ratio", TABLE_TOL,
+            note="ISE at KD's ICE (the iso-ICE line of eq. 20)"))
     return rows
 
 
@@ -165,13 +183,14 @@ def _print_stability(rows):
 def _print_table(rows):
     print("Table 2, paper beside ours (errors in mm, torques in N m, ISE in m^2 s, ICE in N^2 m^2 s;")
     print("ICE is not in Table 2: the paper puts all three on KD's 44,200 by construction)")
-    print(f"{'case':6s} {'quantity':10s} {'unit':10s} {'paper':>10s} {'ours':>10s} {'diff %':>8s}"
-          f" | {'vs KD %: paper':>14s} {'ours':>7s}")
+    print(f"{'case':11s} {'quantity':15s} {'unit':10s} {'paper':>10s} {'ours':>10s} {'diff %':>8s}"
+          f" | {'vs KD %: paper':>14s} {'ours':>7s} | claim")
     for r in rows:
-        rel = "" if r["case"] == "KD" else f"{r['paper_vs_kd_pct']:14.1f} {r['ours_vs_kd_pct']:7.1f}"
-        print(f"{r['case']:6s} {r['quantity']:10s} {r['unit']:10s} {r['paper']:10.4g} "
-              f"{r['ours']:10.4g} {r['diff_pct']:8.1f} | {rel:>22s}"
-              + ("  (diverged)" if r["diverged"] else ""))
+        rel = ("" if r["case"] == "KD" or "paper_vs_kd_pct" not in r
+               else f"{r['paper_vs_kd_pct']:14.1f} {r['ours_vs_kd_pct']:7.1f}")
+        print(f"{r['case']:11s} {r['quantity']:15s} {r['unit']:10s} {num(r['paper'], '10.4g'):>10s} "
+              f"{num(r['ours'], '10.4g'):>10s} {num(r['diff_pct'], '8.1f', ''):>8s} | {rel:>22s} | "
+              f"{claim_text(r)}" + ("  (diverged)" if r.get("diverged") else ""))
 
 
 def _plot_maps(path, d_values, hd_values, ice, ise, ice_target, line):

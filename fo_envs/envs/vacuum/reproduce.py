@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from fo_envs.core.claims import EXACT, READ_TOL, TABLE_TOL, claim_row, claim_text, holds
 from fo_envs.core.metrics import percent_change
 from fo_envs.envs.vacuum.cases import (
     case_grasp,
@@ -50,10 +51,24 @@ def _profile(case: str, mu: float, duration: float, hold: float = 0.0, torque_si
     return planar_profile(prob, law, r, t_end, step), law
 
 
-def _row(case, quantity, unit, paper, ours, literal, note=""):
-    return dict(case=case, quantity=quantity, unit=unit, paper=paper, ours=float(ours),
-                ours_literal_eq10=float(literal), diff_pct=percent_change(float(ours), paper),
-                diff_literal_pct=percent_change(float(literal), paper), note=note)
+def _row(case, quantity, unit, paper, ours, literal, tol=TABLE_TOL, note=""):
+    """A value claim on ours (eq. 10 as Newton-Euler), with the literal reading's number beside.
+    Section 4 quotes its MVFs to 3-4 significant digits (``TABLE_TOL``) unless said otherwise."""
+    return claim_row(case, quantity, unit, paper, ours, "value", tol, note=note,
+                     ours_literal_eq10=float(literal), diff_literal_pct=percent_change(float(literal), paper),
+                     holds_literal_eq10=holds("value", paper, float(literal), tol))
+
+
+def ranking_row(peaks: dict, paper_ranking: str = PAPER_RANKING) -> dict:
+    """Section 5's ranking of the grasp locations by peak MVF as a claim: the share of the
+    paper's strict pairwise orders ("a < b"; "~" is a tie, no order) that ours keeps."""
+    levels = [[int(x) for x in level.split("~")] for level in paper_ranking.split("<")]
+    pairs = [(a, b) for i, low in enumerate(levels) for high in levels[i + 1:] for a in low for b in high]
+    kept = sum(peaks[a] < peaks[b] for a, b in pairs)
+    ours = " < ".join(map(str, sorted(peaks, key=peaks.get)))
+    return claim_row("Section 5 prism", "paper's pairwise orders of peak MVF kept", "%", 100.0,
+                     100.0 * kept / len(pairs), "value", EXACT,
+                     note=f"ranking ours {ours}, paper {paper_ranking} ({kept} of {len(pairs)} orders)")
 
 
 def _both(fn):
@@ -68,9 +83,9 @@ def case_rows(quick: bool = False) -> tuple[list[dict], dict]:
     rows.append(_row("I box", "peak MVF, T = 0.6 s", "N", 28.82, fast[0].peak, fast[1].peak))
     slow = _both(lambda s: _profile("box", 0.6, 30.0, torque_sign=s, dt=slow_dt)[0])
     rows.append(_row("I box", "peak MVF, T = 30 s", "N", 15.89, slow[0].peak, slow[1].peak))
-    rows.append(_row("I box", "angle of that peak", "deg", 59.0,
+    rows.append(_row("I box", "angle of that peak", "deg", 59.0,  # "59 deg": 2 digits off Figure 5
                      np.degrees(slow[0].theta[slow[0].peak_index]),
-                     np.degrees(slow[1].theta[slow[1].peak_index])))
+                     np.degrees(slow[1].theta[slow[1].peak_index]), READ_TOL))
     rows.append(_row("I box", "static hold at 90 deg", "N", 13.6, fast[0].fv[-1], fast[1].fv[-1]))
     # Case I, Figure 6: 1 s rotation with 0.1 s holds, mu = 0.2, 0.6, 1.
     for mu, paper in ((0.2, 42.8), (0.6, 18.5), (1.0, 14.8)):
@@ -85,7 +100,8 @@ def case_rows(quick: bool = False) -> tuple[list[dict], dict]:
                                                                 dt=slow_dt if d > 10 else None)[0])
             rows.append(_row(label, f"peak MVF, T = {duration} s", "N", paper, p[0].peak, p[1].peak))
             if duration == 0.6:
-                rows.append(_row(label, "static hold at 90 deg", "N", 4.0, p[0].fv[-1], p[1].fv[-1]))
+                rows.append(_row(label, "static hold at 90 deg", "N", 4.0, p[0].fv[-1], p[1].fv[-1],
+                                 READ_TOL, "paper: 'an MVF of 4 N'"))  # 1 digit, off Figure 7
         if pose == "trapezoid":
             for mu in (0.2, 0.6, 1.0):
                 curves[("trapezoid", mu)] = _profile("trapezoid", mu, 1.0, HOLD)[0]
@@ -198,16 +214,19 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
         files = _plots(out, curves, wh, quick)
     steps.update()
     steps.close()
+    rows.append(ranking_row(wh["peaks"]))
     result = {"scenario": "vacuum", "rows": rows,
               "warehouse": {"peaks": wh["peaks"], "ranking": wh["ranking"],
                             "paper_ranking": wh["paper_ranking"]},
               "solve_time": st, "figures": files}
     if not as_json:
-        print(f"{'case':13s} {'quantity':38s} {'paper':>7s} {'ours':>7s} {'diff%':>7s} "
-              f"{'literal':>8s} {'diff%':>7s}")
+        print(f"{'case':15s} {'quantity':42s} {'paper':>7s} {'ours':>7s} {'diff%':>7s} "
+              f"{'literal':>8s} {'diff%':>7s}  claim (ours)")
         for r in rows:
-            print(f"{r['case']:13s} {r['quantity']:38s} {r['paper']:7.2f} {r['ours']:7.2f} "
-                  f"{r['diff_pct']:7.1f} {r['ours_literal_eq10']:8.2f} {r['diff_literal_pct']:7.1f}")
+            lit = (f"{r['ours_literal_eq10']:8.2f} {r['diff_literal_pct']:7.1f}" if "ours_literal_eq10" in r
+                   else f"{'':8s} {'':7s}")
+            print(f"{r['case']:15s} {r['quantity']:42s} {r['paper']:7.2f} {r['ours']:7.2f} "
+                  f"{r['diff_pct']:7.1f} {lit}  {claim_text(r)}")
         print("\nSection 5 peak MVF by location (N): "
               + ", ".join(f"{k}: {v:.1f}" for k, v in wh["peaks"].items()))
         print(f"ranking ours: {wh['ranking']}   paper: {wh['paper_ranking']}")

@@ -55,7 +55,7 @@ def test_same_seed_same_episode(env_id):
 def _kwargs(env_id):
     import inspect
 
-    return inspect.signature(type(gym.make(env_id).unwrapped).__init__).parameters
+    return inspect.signature(type(gym.make(env_id).unwrapped)).parameters  # the contract's, or __init__'s
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

@@ -113,14 +113,14 @@ class InertialAxisEnv(ControlledEnv):
     default_controller = "pdd"
     command_names = ("tau",)
     obs_fields = (
-        ObsField("e", "rad", "theta_s", "theta_r - theta as the controller measured it"),
+        ObsField("e", "rad", "theta_s", "theta_r - theta, measured (plus `sensor_noise_std`)"),
         ObsField("de", "rad/s", "wn theta_s", "D^1 e, the controller's backward difference (eq. 3)"),
         ObsField("hde", "rad s^-1/2", "wn^1/2 theta_s",
                  "D^1/2 e, the controller's truncated GL filter (eq. 2)"),
         ObsField("theta", "rad", "theta_s", "axis angle"),
         ObsField("dtheta", "rad/s", "wn theta_s", "axis velocity"),
         ObsField("theta_r", "rad", "theta_s", "reference"),
-        ObsField("tau_c", "N m", "tau_max", "the classical controller's (saturated) torque"),
+        ObsField("tau_c", "N m", "tau_max", "the classical controller's torque at this sample (saturated)"),
         ObsField("phase", "1", "1", "t / duration"),
     )
     scenario_params = (

@@ -171,8 +171,8 @@ class Keywords(Mapping):
         return self._values[key]
 
     def __getattr__(self, key):
-        try:
-            return self._values[key]
+        try:  # through __dict__: copy and pickle build the object without __init__
+            return self.__dict__["_values"][key]
         except KeyError:
             raise AttributeError(key) from None
 

@@ -2,6 +2,7 @@
 value kind with a message naming it; reset options likewise; EzPickle from the given keywords; the
 hook order; the worked example of docs/adding_a_scenario.md, run from the page itself."""
 
+import copy
 import math
 import pickle
 import re
@@ -119,7 +120,7 @@ def test_ezpickle_gets_the_keywords_as_given(cls):
     env = cls(**{name: value}, control_dt=cls().control_dt)
     assert env._ezpickle_args == () and env._ezpickle_kwargs == {name: value, "control_dt": env.control_dt}
     clone = pickle.loads(pickle.dumps(env))
-    assert clone.keywords == env.keywords
+    assert clone.keywords == env.keywords == copy.deepcopy(env).keywords
 
 
 def test_control_dt_must_be_a_whole_multiple_of_physics_dt():

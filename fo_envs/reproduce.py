@@ -135,9 +135,15 @@ def run_all(scenarios=None, quick: bool = False, out_dir: str | Path = "runs/rep
             done(*_timed(s, str(out_dir), quick))
     else:
         with ProcessPoolExecutor(max_workers=min(jobs, len(order)), mp_context=get_context("spawn")) as pool:
-            futures = [pool.submit(_worker, s, str(out_dir), quick) for s in order]
+            futures = {pool.submit(_worker, s, str(out_dir), quick): s for s in order}
             for f in as_completed(futures):
-                done(*f.result())
+                try:
+                    result = f.result()
+                except Exception as exc:
+                    for other in futures:
+                        other.cancel()
+                    raise RuntimeError(f"reproduce {futures[f]} failed: {exc}") from exc
+                done(*result)
     rows = {s: rows[s] for s in scenarios}  # the registry's order, not the finishing order
     return {"quick": quick, "summary": summarize(rows, PAPERS), "rows": rows,
             "wall_time_s": {s: times[s] for s in scenarios}}

@@ -234,7 +234,8 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
         _row("nmpc", "stopped at (time since start)", "s", 2.0, stop_abs, "value", APPROX_TOL,
              f"{mn['time_to_stop']:.3f} s after the failure; paper 'after approx. 2 s'"),
         _row("nmpc", "vx max minus the APD's", "m/s", 1.0, mn["vx_max"] - ma["vx_max"], "direction",
-             f"ours {mn['vx_max']:.3g} vs {ma['vx_max']:.3g} m/s; paper: 'slightly higher' than the APD's"),
+             note=f"ours {mn['vx_max']:.3g} vs {ma['vx_max']:.3g} m/s; paper: 'slightly higher' than the "
+                  "APD's"),
         _row("nmpc", "vy min / the APD's", "-", 0.5, mn["vy_min"] / ma["vy_min"], "ratio", APPROX_TOL,
              f"ours {mn['vy_min']:.3g} vs {ma['vy_min']:.3g} m/s; paper: 'nearly halved' (-0.9 of -1.8)"),
         _row("nmpc", "cable 3 peak over f_max", "N", 20.0, mn["f_peak_3"] - p.f_max, "value", READ_TOL,

@@ -36,12 +36,13 @@ A config (``sweeps/*.yaml``)::
 Trials are the product of every ``grid`` list with every ``points`` entry (and every training
 seed); ``params`` are the values a trial takes from them. A trial is identified by the sha256 of
 its full configuration (env id, env kwargs, policy or training recipe, episodes) and the code
-version (git commit and the versions of the packages that decide a result,
-``baselines.runner.package_versions``); ``DIR/trials/<hash>.json`` records it when it ends (its
-status, error, wall time, rows). A trial already recorded as ``ok`` is skipped, so a killed sweep
-continues where it stopped and a finished one reruns nothing; delete a trial's record to redo it.
-Uncommitted edits do not change the hash: run a changed tree into a fresh DIR. A failed trial is
-recorded with its error (and retried by the next run); it never stops the others.
+version (``code_version``: a content hash of the source of ``fo_envs``, ``baselines`` and
+``agents``, and the versions of the packages that decide a result); ``DIR/trials/<hash>.json``
+records it when it ends (its status, error, wall time, rows). A trial already recorded as ``ok``
+is skipped, so a killed sweep continues where it stopped and a finished one reruns nothing; a
+changed env or controller reruns every trial; delete a trial's record to redo it. A failed trial
+is recorded with its error (and retried by the next run); it never stops the others. A training
+trial's ``recipe`` file is hashed by its content too.
 
 Backends: ``local`` (default) runs the trials in ``baselines.runner.worker_pool`` (the process
 pool of ``run_plan``) with ``--workers`` processes (default: the machine's cores). ``ray`` runs
@@ -81,7 +82,6 @@ from baselines.runner import (
     check_out_dir,
     episode_seeds,
     evaluate,
-    git_state,
     package_versions,
     resolve_env_kwargs,
     worker_pool,
@@ -222,6 +222,7 @@ def _train(where: str, raw) -> dict[str, Any]:
             raise SweepConfigError(f"{where}.recipe: {str(recipe)!r} is not a file (paths are relative to "
                                    f"the current directory)")
         train["recipe"] = recipe.as_posix()
+        train["recipe_sha256"] = hashlib.sha256(recipe.read_bytes()).hexdigest()  # in the trial's hash
     return {**train, "algo": algo, "seeds": seeds}
 
 
@@ -331,10 +332,31 @@ def _check_search_study(where: str, studies: list[dict], search: dict) -> None:
 
 
 # ---- trials ---------------------------------------------------------------------------
+#: the packages whose source decides a trial's rows (``code_version`` hashes their files)
+CODE_PACKAGES = ("fo_envs", "baselines", "agents")
+_CODE_SUFFIXES = (".py", ".xml", ".yml")
+
+
+def source_sha256(roots=None) -> str:
+    """sha256 over the source files (``.py``, MuJoCo ``.xml``, recipe ``.yml``) of the packages in
+    ``roots`` (default: the installed ``CODE_PACKAGES``), with their relative paths."""
+    import importlib
+
+    if roots is None:
+        roots = [Path(importlib.import_module(name).__file__).resolve().parent for name in CODE_PACKAGES]
+    h = hashlib.sha256()
+    for root in map(Path, roots):
+        for path in sorted(p for p in root.rglob("*") if p.suffix in _CODE_SUFFIXES and p.is_file()):
+            h.update(f"{root.name}/{path.relative_to(root).as_posix()}\0".encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()
+
+
 def code_version() -> dict[str, Any]:
-    """What a trial's hash holds besides its configuration: the git commit of the checkout and the
-    versions of the packages that decide a result."""
-    return {"git_commit": git_state()[0], "versions": package_versions()}
+    """What a trial's hash holds besides its configuration: the content hash of the code that decides
+    a result (``source_sha256``: uncommitted edits count, commits of docs or tests do not) and the
+    versions of the packages that decide a result (``baselines.runner.package_versions``)."""
+    return {"source_sha256": source_sha256(), "versions": package_versions()}
 
 
 def trial_hash(trial: Mapping[str, Any], code: Mapping[str, Any]) -> str:
@@ -399,7 +421,7 @@ def run_trial(trial: Mapping[str, Any], out_dir: str | None = None) -> dict[str,
         if isinstance(policy, dict):
             from agents.train import train  # the one upward import: training trials need the agents layer
 
-            t = dict(policy["train"])
+            t = {k: v for k, v in policy["train"].items() if k != "recipe_sha256"}
             where = Path(out_dir or ".") / "agents" / trial["hash"][:16]
             policy = train(spec["env_id"], algo=t.pop("algo"), seed=t.pop("seed"), out_dir=where,
                            env_kwargs=spec["env_kwargs"], progress=False, **t)
@@ -475,31 +497,50 @@ def _ray_init(workers: int, address: str | None):
     return ray, tune
 
 
-def _ray_trainable(config, trials, out_dir):
+def _ray_trial_of(config: Mapping[str, Any], trials: list[dict], search: Mapping[str, Any] | None,
+                  code: Mapping[str, Any]) -> dict[str, Any]:
+    """The trial a Tune config stands for: ``trials[i]`` of a grid, or the base trial with the
+    values Tune's searcher asked for."""
+    if search is None:
+        return trials[config["i"]]
+    trial = make_search_trial(trials[0], config)
+    trial["hash"] = trial_hash(trial, code)
+    return trial
+
+
+def _ray_trainable(config, trials, search, code, out_dir):
+    """One Tune trial: one sweep trial, reported once (its result as JSON, and the objective)."""
     from ray import tune
 
-    trial = trials[config["i"]] if "i" in config else make_search_trial(trials[0], config)
+    trial = _ray_trial_of(config, trials, search, code)
     result = run_trial(trial, out_dir)
+    value = objective(result["rows"], search["metric"]) if search is not None else 0.0
     tune.report({"result_json": json.dumps({"trial": trial, "result": result}, default=str),
-                 "objective": objective(result["rows"], trials[0].get("metric", "reward"))})
+                 "objective": value})
 
 
-def _ray_callback(tune, handle):
+def _ray_callback(tune, handle, sweep_trials, search, code):
     class _Collect(tune.Callback):
         """Writes each trial into DIR as it ends (in this process), so a killed sweep keeps them."""
 
-        def on_trial_result(self, iteration, trials, trial, result, **info):
+        def on_trial_result(self, iteration, trials, trial, result, **info):  # Tune passes keywords
             data = json.loads(result["result_json"])
             handle(data["trial"], data["result"])
+
+        def on_trial_error(self, iteration, trials, trial, **info):  # a worker that died, not a raise
+            t = _ray_trial_of(trial.config, sweep_trials, search, code)
+            handle(t, {"hash": t["hash"], "status": "failed", "error": f"Ray trial {trial.trial_id} failed "
+                       f"(see {trial.error_file})", "wall_s": None, "rows": []})
 
     return _Collect()
 
 
-def _run_ray(trials, workers, out, handle, address=None, search=None, base=None) -> None:
+def _run_ray(trials, workers, out, handle, code, address=None, search=None) -> None:
+    """The trials (a search: its base trial) as Ray Tune trials, one CPU each."""
     ray, tune = _ray_init(workers, address)
-    data = trials if search is None else [{**base, "metric": search["metric"]}]
-    trainable = tune.with_resources(tune.with_parameters(_ray_trainable, trials=data, out_dir=str(out)),
-                                    {"cpu": 1})
+    trainable = tune.with_parameters(_ray_trainable, trials=trials, search=search, code=code,
+                                     out_dir=str(out))
+    trainable = tune.with_resources(trainable, {"cpu": 1})
     if search is None:
         param_space = {"i": tune.grid_search(list(range(len(trials))))}
         tune_config = tune.TuneConfig(max_concurrent_trials=workers)
@@ -508,14 +549,12 @@ def _run_ray(trials, workers, out, handle, address=None, search=None, base=None)
 
         param_space = {}
         searcher = OptunaSearch(space=_optuna_space(search["space"]), metric="objective",
-                                mode=search["mode"], sampler=_sampler(search), seed=None)
+                                mode=search["mode"], sampler=_sampler(search))
         tune_config = tune.TuneConfig(search_alg=searcher, num_samples=search["trials"],
                                       max_concurrent_trials=workers)
-    run_config = tune.RunConfig(storage_path=str((out / "ray").resolve()),
-                                name=base["name"] if base else None,
-                                callbacks=[_ray_callback(tune, handle)], verbose=0)
-    tuner = tune.Tuner(trainable, param_space=param_space, tune_config=tune_config, run_config=run_config)
-    tuner.fit()
+    run_config = tune.RunConfig(storage_path=str((out / "ray").resolve()), name=trials[0]["name"],
+                                callbacks=[_ray_callback(tune, handle, trials, search, code)], verbose=0)
+    tune.Tuner(trainable, param_space=param_space, tune_config=tune_config, run_config=run_config).fit()
 
 
 # ---- search ---------------------------------------------------------------------------
@@ -692,13 +731,13 @@ def run_sweep(config: Mapping[str, Any] | str | Path, out_dir: str | Path, backe
             if backend == "local":
                 _run_local(todo, workers, out, handle)
             else:
-                _run_ray(todo, workers, out, handle, address=address)
+                _run_ray(todo, workers, out, handle, code, address=address)
         elif search is not None:
             base = trials[0]
             if backend == "local":
                 _search_local(base, search, workers, out, handle, code)
             else:
-                _run_ray([], workers, out, handle, address=address, search=search, base=base)
+                _run_ray([base], workers, out, handle, code, address=address, search=search)
     finally:
         bar.close()
     best = None

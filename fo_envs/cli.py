@@ -10,6 +10,8 @@
                  [--seed S | --seeds K ... [--jobs N]] [--out DIR]
     fo-envs reproduce (SCENARIO | --all) [--summary] [--jobs N] [--json] [--out DIR] [--quick]
     fo-envs bench [ENV_ID] [--steps N] [--json]
+    fo-envs sweep CONFIG --out DIR [--backend local|ray] [--workers N] [--address ADDR]
+                 [--search optuna --trials N]
 
 ``baselines`` and ``agents`` are imported inside the subcommands, so importing
 ``fo_envs`` never needs them. Bad input exits with status 2 and a message.
@@ -214,6 +216,21 @@ def cmd_bench(args, parser) -> int:
     return 0
 
 
+def cmd_sweep(args, parser) -> int:
+    from baselines.sweep import load_config, run_sweep
+
+    try:
+        config = load_config(args.config, search=args.search, trials=args.trials)
+        result = run_sweep(config, args.out, backend=args.backend, workers=args.workers,
+                           address=args.address, progress=not args.no_progress)
+    except ValueError as exc:  # a bad config (SweepConfigError), an unwritable --out, a bad --workers
+        parser.error(str(exc))
+    print(f"sweep {config['name']}: {result['ran']} trials run, {result['skipped']} already in {args.out}, "
+          f"{result['failed']} failed; {len(result['rows'])} rows in {args.out}/results.jsonl"
+          + (f"; best trial: {result['best']}" if result["best"] else ""))
+    return 1 if result["failed"] else 0
+
+
 # ---- parser --------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     ids = ", ".join(ENVS)
@@ -326,6 +343,25 @@ def build_parser() -> argparse.ArgumentParser:
                    help='print one JSON object {"env_steps_per_s", "physics_only_steps_per_s", "ratio"} '
                         "instead of the text report")
     p.set_defaults(func=cmd_bench, subparser=p)
+
+    p = sub.add_parser("sweep", help="run a study (gain grid, seeds, recipes, Optuna search) from YAML",
+                       description="Run the trials of a sweep config (sweeps/*.yaml; format in "
+                                   "baselines/sweep.py) into DIR/results.jsonl, skipping trials already in "
+                                   "DIR (DIR/trials/<hash>.json).")
+    p.add_argument("config", metavar="CONFIG", help="a sweep config, e.g. sweeps/smoke.yaml")
+    p.add_argument("--out", required=True, metavar="DIR", help="results directory (resumable)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local: a process pool (default); ray: Ray Tune trials (pip install -e '.[ray]')")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="trials at once (default: the machine's cores)")
+    p.add_argument("--address", default=None, metavar="ADDR",
+                   help="with --backend ray: join this Ray cluster (e.g. auto, or ray://head:10001)")
+    p.add_argument("--search", choices=("optuna",), default=None,
+                   help="run the config's search: section as an Optuna study on the validation episodes")
+    p.add_argument("--trials", type=int, default=None, metavar="N",
+                   help="with --search: how many trials the study runs (default: the config's)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep, subparser=p)
     return parser
 
 

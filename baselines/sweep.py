@@ -64,6 +64,7 @@ sweep config of one study with the best values in its env kwargs, on the test sp
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import inspect
 import itertools
@@ -270,7 +271,10 @@ def load_config(path: str | Path, search: str | None = None, trials: int | None 
     """The checked config: ``{"name", "file", "studies": [...], "search": {...} | None}``.
     ``search``/``trials`` are the command line's ``--search optuna --trials N`` (over the file's
     ``search:`` section). Raises ``SweepConfigError`` naming what is wrong and what is valid."""
-    import yaml
+    try:
+        import yaml
+    except ImportError as exc:
+        raise SweepConfigError(f"fo-envs sweep reads YAML: pip install -e '.[sweep]' ({exc})") from exc
 
     path = Path(path)
     if not path.is_file():
@@ -307,6 +311,10 @@ def load_config(path: str | Path, search: str | None = None, trials: int | None 
         if trials is not None:
             s["trials"] = _int("--trials", trials, 1)
         _check_search_study(where, config["studies"], s)
+        try:
+            import optuna  # noqa: F401  (both backends search with it)
+        except ImportError as exc:
+            raise SweepConfigError(f"a search needs Optuna: pip install -e '.[sweep]' ({exc})") from exc
         config["search"] = s
     # a bad policy or keyword value fails here, before any trial runs
     for trial in expand(config):
@@ -423,8 +431,12 @@ def run_trial(trial: Mapping[str, Any], out_dir: str | None = None) -> dict[str,
 
             t = {k: v for k, v in policy["train"].items() if k != "recipe_sha256"}
             where = Path(out_dir or ".") / "agents" / trial["hash"][:16]
-            policy = train(spec["env_id"], algo=t.pop("algo"), seed=t.pop("seed"), out_dir=where,
-                           env_kwargs=spec["env_kwargs"], progress=False, **t)
+            where.mkdir(parents=True, exist_ok=True)
+            # SB3's table and the reward log go to <where>/train.log, not into the sweep's progress bar
+            with (where / "train.log").open("w", buffering=1) as log, contextlib.redirect_stdout(log), \
+                    contextlib.redirect_stderr(log):
+                policy = train(spec["env_id"], algo=t.pop("algo"), seed=t.pop("seed"), out_dir=where,
+                               env_kwargs=spec["env_kwargs"], progress=False, **t)
         rows = evaluate(spec["env_id"], policy, episodes=spec["episodes"], seed=spec["seed"],
                         split=spec["split"], env_kwargs=spec["env_kwargs"], progress=False)
         tag = {"name": trial["name"], "trial": trial["hash"], "params": trial["params"]}

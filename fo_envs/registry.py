@@ -44,8 +44,6 @@ ENVS: dict[str, EnvSpec] = {
             env_id="fo_envs/ScaraTracking-v0",
             entry_point="fo_envs.envs.scara.env:ScaraTrackingEnv",
             max_episode_steps=3120,  # 15.6 s at Ts = 5 ms
-            listed_controllers=("kd", "kdhd", "khd"),
-            listed_default_controller="kdhd",
             paper="scara-rrfbr-kdhd-cartesian-control (Bruzzone & Nodehi 2022)",
             scenario="scara",
         ),

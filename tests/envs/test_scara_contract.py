@@ -2,12 +2,17 @@
 the migration, and the docs page's tables are the declarations'."""
 
 import hashlib
+import inspect
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from fo_envs.core.contract import arguments_table, observation_table
 from fo_envs.envs.scara.env import SCARA_PRINTED_GAINS, ScaraTrackingEnv
+from fo_envs.envs.scara.model import THETA_REF
 
 #: sha256 (first 16 hex digits) of each episode's observation names, observations, rewards, flags and
 #: infos, and of its metrics at the end, recorded with the pre-contract env (commit 7edef63) before any
@@ -187,6 +192,51 @@ def test_episode_is_bit_identical_to_before_the_contract(key):
 def test_whole_episode_is_bit_identical_to_before_the_contract(key):
     args, kw = _case(key)
     assert episode_hash(*args, **kw) == BEFORE[key]
+
+
+def test_docs_page_tables_are_the_declarations():
+    page = (Path(__file__).resolve().parents[2] / "docs" / "scara.md").read_text()
+    # regenerate: fo_envs.core.contract.arguments_table(ScaraTrackingEnv.params), observation_table(...)
+    assert observation_table(ScaraTrackingEnv.obs_fields) in page
+    assert arguments_table(ScaraTrackingEnv.params) in page
+
+
+def test_no_hidden_attribute_passes_between_hooks():
+    """The hooks read state or public attributes (measured_angles, measured_error, measured_error_rate,
+    payload); none stores a _private attribute for a later hook (``_e``, ``_de``, ``_hde``,
+    ``_theta_dot`` went from the command to the observation, ``_e_true`` from the reward to the
+    termination and the cost)."""
+    for name, fn in vars(ScaraTrackingEnv).items():  # construction may set up private state (a cache)
+        if name.startswith("_scenario_") and name not in ("_scenario_check", "_scenario_build"):
+            assert not re.search(r"self\._\w+\s*=", inspect.getsource(fn)), name
+    env = ScaraTrackingEnv(sensor_noise_std=1e-3)
+    obs, _ = env.reset(seed=0)
+    obs, *_ = env.step(np.zeros(4))
+    true_angles = env.arm.joint_angles()
+    assert not np.allclose(env.measured_angles, true_angles, atol=1e-5)  # the noisy measurement...
+    i = env.obs_names.index("theta_1")  # ...is what the observation holds
+    np.testing.assert_array_equal(obs[i:i + 4], (env.measured_angles - THETA_REF).astype(np.float32))
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(displacement=0.2), r"displacement 0\.2 m takes the paper motion out of the arm's reach"),
+    (dict(controller="kd", hd_theta=3.0), "controller 'kd' has no half-derivative term"),
+    (dict(payload_mass_range=(2.0, 1.0)), r"payload_mass_range must be \(lo, hi\) with 0 <= lo <= hi"),
+    (dict(t_mov=1e-4, t_stop=1e-4), r"must last at least one control period"),
+    (dict(accel_fraction=0.6), r"accel_fraction must be finite and >= 0 and <= 0\.5"),
+    (dict(max_tracking_error=float("inf")), "max_tracking_error must be finite"),
+    (dict(filter_order=10.0), "filter_order must be a whole number"),
+])
+def test_relations_and_stricter_checks_raise_at_construction(kwargs, match):
+    with pytest.raises(ValueError if "filter_order" not in kwargs else TypeError, match=match):
+        ScaraTrackingEnv(**kwargs)
+
+
+def test_reset_refuses_options_and_the_default_motion_is_within_reach():
+    env = ScaraTrackingEnv(displacement=0.15)
+    with pytest.raises(TypeError, match="unknown reset option 'theta0'"):
+        env.reset(seed=0, options={"theta0": 0.0})
+    assert env.reset(seed=0)[0].shape == (31,)
 
 
 if __name__ == "__main__":  # record: python tests/envs/test_scara_contract.py (with the code to hold)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from gymnasium.utils import EzPickle
 
 from fo_envs.controllers.cartesian import (
     ERROR_DERIVATIVES,
@@ -14,10 +13,10 @@ from fo_envs.controllers.cartesian import (
     CartesianImpedanceController,
     scara_gains,
 )
-from fo_envs.core.controlled_env import ControlledEnv
+from fo_envs.core.contract import PER_ACTUATOR, ObsField, Param, ScenarioSetup
+from fo_envs.core.controlled_env import SHARED, ControlledEnv
 from fo_envs.core.metrics import EpisodeMetrics
 from fo_envs.core.trajectories import GoReturnSetpoint
-from fo_envs.core.validation import check_choice, check_positive, check_time_steps
 from fo_envs.envs.scara.model import THETA_REF, ScaraArm
 
 # Observation scales: each entry is divided by its scale so that it is of order one.
@@ -46,7 +45,9 @@ BENCHMARK_PAYLOAD = (0.0, 3.0)
 BENCHMARK_THETA2_DEG = (30.0, 150.0)
 BENCHMARK_THETA3_DEG = 35.0
 #: the motion keywords the benchmark draws itself (with task="benchmark" they must keep their defaults)
-_MOTION_DEFAULTS = {"displacement": 0.15, "t_mov": 0.3, "t_stop": 1.0, "accel_fraction": 0.2}
+BENCHMARK_DRAWS = ("displacement", "t_mov", "t_stop", "accel_fraction")
+#: points along each move of the paper motion that must be within the arm's reach (the ends included)
+_REACH_SAMPLES = np.linspace(0.0, 1.0, 11)
 
 
 #: The gains exactly as printed in the paper: ``gym.make(ID, **SCARA_PRINTED_GAINS)``.
@@ -65,24 +66,52 @@ def scara_displacements(d: float) -> list[np.ndarray]:
     return [d * np.array([*v, 0.0]) for v in dirs]
 
 
-class ScaraTrackingEnv(ControlledEnv, EzPickle):
+def _per_axis(fmt: str, unit: str, scale: str, meaning: str, rot_unit: str, rot_scale: str):
+    """The four ObsFields of a Cartesian quantity (x, y, z in ``unit``, theta in ``rot_unit``)."""
+    return tuple(ObsField(fmt.format(c), rot_unit if c == "theta" else unit,
+                          rot_scale if c == "theta" else scale, meaning.format(c))
+                 for c in ("x", "y", "z", "theta"))
+
+
+class ScaraTrackingEnv(ControlledEnv):
     """RRFbR SCARA-like arm under KD / KDHD / KHD Cartesian control (Bruzzone & Nodehi 2022).
+
+    ## Description
 
     The default episode is the paper's case: the six-phase set-point motion of
     Section 4 (d = 0.15 m, t_mov = 0.3 s, t_stop = 1 s, alpha = 0.2; 15.6 s),
-    Ts = 5 ms, n = 10, the gains of Section 5. The action is a residual joint
-    torque added to the classical command (``action_mode="residual"``), or the
-    whole torque (``"direct"``).
+    Ts = 5 ms, n = 10, the gains of Section 5: tau = J^T (K' e + D e^(1) + HD e^(1/2)) + tau_g
+    (eqs. 11, 17). The action is a residual joint torque added to the classical command
+    (``action_mode="residual"``), or the whole torque (``"direct"``).
 
-    ## Arguments (the benchmark's; the others in docs/scara.md)
+    ## Action Space
 
-    * ``task``: ``"paper"`` (default), the paper's one episode; ``"benchmark"``, an episode drawn at
-      ``reset(seed=...)`` (Starting State). With it, ``displacement``, ``t_mov``, ``t_stop``,
-      ``accel_fraction`` must keep their defaults and ``payload_mass_range`` must be None (the
-      benchmark draws them); ``payload_mass`` adds to the drawn payload.
-    * ``action_delay``: control periods (5 ms each) between a command and its application (0).
-    * ``sensor_noise_std``: std (rad) of Gaussian noise on the measured joint angles the controller
-      (and the observation) sees; 0 by default.
+    ``Box(-1, 1, (4,), float32)``:
+
+    | i | actuator | residual mode: torque added | direct mode: torque |
+    |---|---|---|---|
+    | 0-3 | joint i+1 | ``residual_scale[i] * a_i`` (N m) | ``command_scale[i] * a_i`` (N m) |
+
+    The sum is saturated at ``torque_limit`` if given (the paper bounds no torque).
+
+    ## Observation Space
+
+    ``Box(-inf, inf, (31,), float32)``, each entry divided by its scale (``obs_fields``):
+
+    [[OBSERVATION]]
+
+    The errors and joint angles are the controller's measurement (``measured_error``,
+    ``measured_error_rate``, ``measured_angles``: with ``sensor_noise_std`` on the angles; the
+    velocities are the true ones). ``de_*`` is xdot_d - J thetadot whichever ``error_derivative``
+    the controller uses. The metrics and the reward use MuJoCo's true end-effector site.
+
+    ## Rewards
+
+    ``tracking = -|e_xyz / 1 mm|^2 * Ts`` (so the episode's sum is -ISE / 1 mm^2) and
+    ``effort = -effort_weight * sum_i (tau_i / effort_scale_i)^2 * Ts`` (the
+    episode's sum is the ICE in normalized units); ``safety = -100`` on the step the
+    error exceeds ``max_tracking_error`` (the episode then terminates).
+    ``info["reward_terms"]`` holds the terms; they sum to the reward.
 
     ## Starting State
 
@@ -92,6 +121,7 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
     [30, 150] deg, |theta_3| <= 35 deg); t_mov 0.3-0.6 s, t_stop 0.5-1 s, alpha 0.2-0.4 (one per
     episode); a payload of 0-3 kg the gravity compensation does not know. The arm starts at rest
     at the centre; ``reset`` info ``"conditions"`` holds the draw, the observation does not.
+    ``payload`` is the episode's payload (kg, in ``info["payload"]``). ``reset`` takes no options.
 
     ## Episode End
 
@@ -105,151 +135,150 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
     step that terminates); ``saturation``: a joint torque at ``torque_limit`` (never without one:
     the paper does not bound the torques).
 
-    ## Action space (Box(-1, 1, (4,)))
+    ## Arguments
 
-    | i | actuator | residual mode: torque added | direct mode: torque |
-    |---|---|---|---|
-    | 0-3 | joint i+1 | ``residual_scale[i] * a_i`` (N m) | ``command_scale[i] * a_i`` (N m) |
+    Keyword-only (``env.keywords`` holds them as checked; a bad one raises ``ValueError`` or
+    ``TypeError`` naming it at construction). Also refused: "kd" with a non-zero ``hd_xyz`` or
+    ``hd_theta``; ``payload_mass_range`` with lo > hi; a ``displacement`` that takes the paper
+    motion out of the arm's reach (0.15 m is within it, 0.2 m is not); a motion shorter than one
+    control period; with ``task="benchmark"``, a motion keyword off its default or a
+    ``payload_mass_range`` (the benchmark draws them; ``payload_mass`` adds to the drawn payload).
 
-    ## Observation space (Box(-inf, inf, (31,)), float32)
-
-    | i | name | meaning | unit / scale |
-    |---|---|---|---|
-    | 0-3 | e_x, e_y, e_z, e_theta | x_d - x(theta) | / 5 mm, 5 mm, 5 mm, 0.01 rad |
-    | 4-7 | de_* | first derivative of the error, xdot_d - J thetadot | / 0.1 m/s (0.1 rad/s) |
-    | 8-11 | hde_* | half derivative of the error (GL, n = 10) | / 0.02 m s^-1/2 |
-    | 12-15 | theta_1..4 | joint angles minus theta_ref | rad |
-    | 16-19 | dtheta_1..4 | joint velocities | / 2 rad/s |
-    | 20-23 | tau_c_1..4 | the classical controller's torque | / command_scale |
-    | 24-26 | v_ref_x,y,z | set-point velocity | / 0.625 m/s |
-    | 27-29 | a_ref_x,y,z | set-point acceleration | / 10.4167 m/s^2 |
-    | 30 | phase | t / episode duration | 1 |
-
-    ## Reward
-
-    ``tracking = -|e_xyz / 1 mm|^2 * Ts`` (so the episode's sum is -ISE / 1 mm^2) and
-    ``effort = -effort_weight * sum_i (tau_i / effort_scale_i)^2 * Ts`` (the
-    episode's sum is the ICE in normalized units); ``safety = -100`` on the step the
-    error exceeds ``max_tracking_error`` (the episode then terminates).
-    ``info["reward_terms"]`` holds the terms; they sum to the reward.
+    [[ARGUMENTS]]
 
     ## Version History
 
     * v0: initial version.
     * v0: task, action_delay, sensor_noise_std and info['cost'] added; the default (paper) episode
       is unchanged.
+    * v0: on the scenario contract (issue 15): keywords are keyword-only and all checked at
+      construction (types, NaN, inf, bounds, lengths; ``max_tracking_error`` must be finite,
+      ``filter_order`` a whole number, ``displacement`` > 0 and within reach, ``accel_fraction`` in
+      [0, 0.5] at construction, not at the first reset); ``reset`` refuses options. Every episode is
+      bit-identical (tests/envs/test_scara_contract.py).
     """
 
-    def __init__(
-        self,
-        controller: str = "kdhd",
-        action_mode: str = "residual",
-        d_xyz: float | None = None,
-        hd_xyz: float | None = None,
-        hd_theta: float | None = None,
-        k_xyz: float = SCARA_K_XYZ_DEFAULT,
-        error_derivative: str = "backward",
-        control_dt: float = 0.005,
-        physics_dt: float = 0.001,
-        filter_order: int = 10,
-        displacement: float = 0.15,
-        t_mov: float = 0.3,
-        t_stop: float = 1.0,
-        accel_fraction: float = 0.2,
-        residual_scale=(20.0, 20.0, 20.0, 0.5),
-        command_scale=(400.0, 400.0, 400.0, 10.0),
-        effort_scale=(100.0, 100.0, 100.0, 1.0),
-        effort_weight: float = 1.0,
-        torque_limit=None,
-        max_tracking_error: float = 0.05,
-        payload_mass: float = 0.0,
-        payload_mass_range: tuple[float, float] | None = None,
-        sensor_noise_std: float = 0.0,
-        metrics_every_substep: bool = False,
-        render_mode: str | None = None,
-        task: str = "paper",
-        action_delay: int = 0,
-    ):
-        EzPickle.__init__(
-            self, controller, action_mode, d_xyz, hd_xyz, hd_theta, k_xyz, error_derivative,
-            control_dt, physics_dt, filter_order, displacement, t_mov, t_stop,
-            accel_fraction, residual_scale, command_scale, effort_scale, effort_weight,
-            torque_limit, max_tracking_error, payload_mass, payload_mass_range,
-            sensor_noise_std, metrics_every_substep, render_mode, task, action_delay,
-        )
-        # first: the model and the controller divide by the time steps
-        check_time_steps(control_dt, physics_dt)
-        check_positive("t_mov", t_mov, "s")
-        check_positive("t_stop", t_stop, "s")
-        check_choice("controller", controller, SCARA_CONTROLLERS)
-        check_choice("error_derivative", error_derivative, ERROR_DERIVATIVES)
-        for name, v in (("effort_weight", effort_weight), ("payload_mass", payload_mass),
-                        ("sensor_noise_std", sensor_noise_std)):
-            if not np.isfinite(v) or v < 0:
-                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
-        if not max_tracking_error > 0:
-            raise ValueError(f"max_tracking_error must be > 0 m, got {max_tracking_error!r}")
-        if payload_mass_range is not None:
-            lo, hi = payload_mass_range
-            if not (0 <= lo <= hi and np.isfinite(hi)):
-                raise ValueError(
-                    f"payload_mass_range must be (lo, hi) with 0 <= lo <= hi kg, got {payload_mass_range!r}"
-                )
-        if task == "benchmark":
-            given = {"displacement": displacement, "t_mov": t_mov, "t_stop": t_stop,
-                     "accel_fraction": accel_fraction}
-            fixed = [k for k, v in given.items() if v != _MOTION_DEFAULTS[k]]
-            fixed += ["payload_mass_range"] if payload_mass_range is not None else []
+    controllers = SCARA_CONTROLLERS
+    default_controller = "kdhd"
+    command_names = ("tau_1", "tau_2", "tau_3", "tau_4")
+    obs_fields = (
+        *_per_axis("e_{}", "m", "5 mm", "x_d - x(theta), {} (measured)", "rad", "0.01 rad"),
+        *_per_axis("de_{}", "m/s", "0.1 m/s", "xdot_d - J(theta) thetadot, {}", "rad/s", "0.1 rad/s"),
+        *_per_axis("hde_{}", "m s^-1/2", "0.02 m s^-1/2", "e^(1/2), {}: the controller's GL filter "
+                   "(eqs. 15-16, n = filter_order)", "rad s^-1/2", "0.02 rad s^-1/2"),
+        *(ObsField(f"theta_{i}", "rad", "1", f"joint {i} angle minus theta_ref (measured)")
+          for i in range(1, 5)),
+        *(ObsField(f"dtheta_{i}", "rad/s", "2 rad/s", f"joint {i} velocity") for i in range(1, 5)),
+        *(ObsField(f"tau_c_{i}", "N m", f"command_scale[{i - 1}]",
+                   f"the classical controller's torque on joint {i} at this sample") for i in range(1, 5)),
+        *(ObsField(f"v_ref_{c}", "m/s", "0.625 m/s", f"set-point velocity, {c}") for c in "xyz"),
+        *(ObsField(f"a_ref_{c}", "m/s^2", "10.4167 m/s^2", f"set-point acceleration, {c}") for c in "xyz"),
+        ObsField("phase", "1", "1", "t / episode duration"),
+    )
+    scenario_params = (
+        Param("d_xyz", float, None, "translational damping D (eq. 11); None: 5000 (KD), 2500 (KDHD), "
+              "0 (KHD)", unit="N s/m", ge=0, optional=True),
+        Param("hd_xyz", float, None, "translational half-derivative gain HD (eq. 14); None: 0 (KD), "
+              "23600 (KDHD), 47200 (KHD)", unit="N s^1/2/m", ge=0, optional=True),
+        Param("hd_theta", float, None, "rotational half-derivative gain; None: 0 (KD), 24 (KDHD, KHD; "
+              "printed 2.4e4)", unit="N m s^1/2/rad", ge=0, optional=True),
+        Param("k_xyz", float, SCARA_K_XYZ_DEFAULT, "translational stiffness K (printed 8e5)", unit="N/m",
+              gt=0),
+        Param("error_derivative", str, "backward", "e^(1) of the controller: `backward`, the difference "
+              "(e_k - e_k-1) / Ts; `velocity`, xdot_d - J thetadot", choices=ERROR_DERIVATIVES),
+        SHARED["control_dt"].replace(default=0.005, meaning="Ts, the controller's sampling period, one "
+                                     "env step"),
+        SHARED["physics_dt"].replace(default=0.001),
+        Param("filter_order", int, 10, "n, the GL filter's memory (eqs. 15-16)", ge=0),
+        Param("displacement", float, 0.15, "d, the length of each phase's move (paper task)", unit="m", gt=0),
+        Param("t_mov", float, 0.3, "duration of each move (paper task)", unit="s", gt=0),
+        Param("t_stop", float, 1.0, "stop after each move (paper task)", unit="s", gt=0),
+        Param("accel_fraction", float, 0.2, "alpha: the acceleration and deceleration share of t_mov "
+              "(paper task)", ge=0, le=0.5),
+        SHARED["residual_scale"].replace(default=(20.0, 20.0, 20.0, 0.5), unit="N m",
+                                         meaning="joint torque per unit of residual action"),
+        SHARED["command_scale"].replace(default=(400.0, 400.0, 400.0, 10.0), unit="N m",
+                                        meaning="joint torque per unit of direct action"),
+        Param("effort_scale", float, (100.0, 100.0, 100.0, 1.0), "torque that counts 1 in the effort term",
+              unit="N m", gt=0, shape=PER_ACTUATOR),
+        SHARED["effort_weight"].replace(default=1.0),
+        Param("torque_limit", float, None, "saturation of the applied joint torques; None: none (as in "
+              "the paper)", unit="N m", gt=0, shape=PER_ACTUATOR, optional=True),
+        Param("max_tracking_error", float, 0.05, "a true end-effector error beyond it on an axis ends the "
+              "episode (safety term)", unit="m", gt=0),
+        Param("payload_mass", float, 0.0, "mass at the end-effector, unknown to the gravity compensation "
+              "(added to the benchmark's draw)", unit="kg", ge=0),
+        Param("payload_mass_range", float, None, "(lo, hi), lo <= hi: a payload drawn uniformly at each "
+              "reset and added to payload_mass (paper task); None: none", unit="kg", ge=0, shape=2,
+              optional=True),
+        SHARED["sensor_noise_std"].replace(unit="rad", meaning="Gaussian noise on the joint angles the "
+                                           "controller measures (from the env's np_random)"),
+        Param("metrics_every_substep", bool, False, "one metrics sample per physics step, not per "
+              "control step (slower)"),
+    )
+
+    # ---- construction (ControlledEnv.__init__ calls these, in this order) ----------------------
+    def _scenario_check(self, kw) -> None:
+        if kw.controller == "kd" and any(v not in (None, 0.0) for v in (kw.hd_xyz, kw.hd_theta)):
+            raise ValueError("controller 'kd' has no half-derivative term, got "
+                             f"hd_xyz={kw.hd_xyz!r}, hd_theta={kw.hd_theta!r}; use 'kdhd' to set them")
+        if kw.payload_mass_range is not None and kw.payload_mass_range[0] > kw.payload_mass_range[1]:
+            raise ValueError(f"payload_mass_range must be (lo, hi) with 0 <= lo <= hi kg, "
+                             f"got {kw.payload_mass_range!r}")
+        if kw.task == "benchmark":
+            defaults = {p.name: p.default for p in self.params}
+            fixed = [k for k in BENCHMARK_DRAWS if kw[k] != defaults[k]]
+            fixed += ["payload_mass_range"] if kw.payload_mass_range is not None else []
             if fixed:
                 raise ValueError(
                     f"task='benchmark' draws the motion and the payload itself; leave {', '.join(fixed)} "
                     "at the default (or use task='paper' to set them)")
-        self.controller_name = controller
+        if round(12 * (kw.t_mov + kw.t_stop) / kw.control_dt) < 1:
+            raise ValueError(f"the motion, 12 (t_mov + t_stop) = {12 * (kw.t_mov + kw.t_stop)} s, must last "
+                             f"at least one control period (control_dt = {kw.control_dt} s)")
+
+    def _scenario_build(self, kw) -> ScenarioSetup:
         self.arm = ScaraArm()
-        self.mj_model, self.mj_data = self.arm.model, self.arm.data
-        self.controller = CartesianImpedanceController(
-            scara_gains(controller, d_xyz, hd_xyz, hd_theta, k_xyz=k_xyz),
-            dt=control_dt, n=filter_order, error_derivative=error_derivative,
-        )
         self.x_ref = self.arm.forward_kinematics(THETA_REF)
+        moves = scara_displacements(kw.displacement)
+        for dx in moves:  # a set point out of reach is a motion the arm cannot follow (needs the arm)
+            for s in _REACH_SAMPLES:
+                try:
+                    self.arm.inverse_kinematics(self.x_ref + s * dx)
+                except ValueError as err:
+                    raise ValueError(f"displacement {kw.displacement!r} m takes the paper motion out of the "
+                                     f"arm's reach ({err}); 0.15 m (the paper's) is within it") from None
+        self.controller = CartesianImpedanceController(
+            scara_gains(kw.controller, kw.d_xyz, kw.hd_xyz, kw.hd_theta, k_xyz=kw.k_xyz),
+            dt=kw.control_dt, n=kw.filter_order, error_derivative=kw.error_derivative,
+        )
         self.paper_setpoint = GoReturnSetpoint(
-            x0=self.x_ref, displacements=scara_displacements(displacement),
-            t_mov=t_mov, t_stop=t_stop, alpha=accel_fraction,
+            x0=self.x_ref, displacements=moves, t_mov=kw.t_mov, t_stop=kw.t_stop, alpha=kw.accel_fraction,
         )
         self.setpoint = self.paper_setpoint  # the episode's; the benchmark task draws one per reset
-        self.effort_scale = self._per_actuator("effort_scale", effort_scale, 4)
-        self.effort_weight = float(effort_weight)
-        self.max_tracking_error = float(max_tracking_error)
-        self.payload_mass = float(payload_mass)
-        self.payload_mass_range = payload_mass_range
-        self.sensor_noise_std = float(sensor_noise_std)
-        names = ("x", "y", "z", "theta")
-        obs_names = (
-            *(f"e_{c}" for c in names), *(f"de_{c}" for c in names),
-            *(f"hde_{c}" for c in names), *(f"theta_{i}" for i in range(1, 5)),
-            *(f"dtheta_{i}" for i in range(1, 5)), *(f"tau_c_{i}" for i in range(1, 5)),
-            "v_ref_x", "v_ref_y", "v_ref_z", "a_ref_x", "a_ref_y", "a_ref_z", "phase",
+        self.effort_scale = self._per_actuator("effort_scale", kw.effort_scale, 4)
+        self.max_tracking_error = kw.max_tracking_error
+        self.payload_mass, self.payload_mass_range = kw.payload_mass, kw.payload_mass_range
+        self.payload = self.payload_mass
+        #: the controller's measurement at the latest sample (what it and the observation see): the
+        #: joint angles (rad, with the sensor noise), e = x_d - x(theta) and xdot_d - J(theta) thetadot
+        self.measured_angles = THETA_REF.copy()
+        self.measured_error = np.zeros(4)
+        self.measured_error_rate = np.zeros(4)
+        self._ref_cache = (None, None, None)  # (set point, t, its value): see _reference
+        command_scale = np.broadcast_to(np.asarray(kw.command_scale, dtype=float), (4,))
+        return ScenarioSetup(
+            model=self.arm.model, data=self.arm.data,
+            n_steps=int(round(self.setpoint.duration / kw.control_dt)),
+            residual_scale=kw.residual_scale, command_scale=kw.command_scale,
+            command_limit=kw.torque_limit, metrics_every_substep=kw.metrics_every_substep,
+            obs_scales={"5 mm": _E_SCALE, "0.01 rad": _E_TH_SCALE, "0.1 m/s": _DE_SCALE,
+                        "0.1 rad/s": _DE_SCALE, "0.02 m s^-1/2": _HE_SCALE, "0.02 rad s^-1/2": _HE_SCALE,
+                        "1": 1.0, "2 rad/s": _THDOT_SCALE, "0.625 m/s": _V_REF, "10.4167 m/s^2": _A_REF,
+                        **{f"command_scale[{i}]": float(v) for i, v in enumerate(command_scale)}},
         )
-        n_steps = int(round(self.setpoint.duration / control_dt))
-        self._setup(
-            control_dt=control_dt, physics_dt=physics_dt, n_steps=n_steps,
-            action_mode=action_mode, command_names=("tau_1", "tau_2", "tau_3", "tau_4"),
-            residual_scale=residual_scale, command_scale=command_scale,
-            command_limit=torque_limit, obs_names=obs_names, render_mode=render_mode,
-            metrics_every_substep=metrics_every_substep, task=task, action_delay=action_delay,
-        )
-        self._obs_scale = np.concatenate([
-            [_E_SCALE] * 3 + [_E_TH_SCALE], [_DE_SCALE] * 4, [_HE_SCALE] * 4, [1.0] * 4,
-            [_THDOT_SCALE] * 4, self.command_scale, [_V_REF] * 3, [_A_REF] * 3, [1.0],
-        ])
-        self.metrics = EpisodeMetrics(self.metrics_dt, ("x", "y", "z"), self.command_names)
-        self._e = np.zeros(4)
-        self._de = np.zeros(4)
-        self._hde = np.zeros(4)
-        self._ref = (self.x_ref, np.zeros(4), np.zeros(4))
-        self._ref_time = 0.0
 
-    # ---- scenario hooks -----------------------------------------------------------
+    # ---- episode hooks ------------------------------------------------------------------
     def in_safe_workspace(self, x) -> bool:
         """Whether the point E at ``x`` ([x, y, z], m) is inside the benchmark's safe workspace
         (reachable, theta_2 and theta_3 within ``BENCHMARK_THETA2_DEG``, ``BENCHMARK_THETA3_DEG``)."""
@@ -281,7 +310,7 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
         out["payload"] = float(rng.uniform(*BENCHMARK_PAYLOAD))
         return out
 
-    def _scenario_reset(self, options: dict) -> None:
+    def _scenario_reset(self, options) -> None:
         c = self.task_conditions
         payload = self.payload_mass
         if c:  # benchmark: this episode's motion, start and payload
@@ -300,38 +329,43 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
         self.arm.set_payload(payload)
         self.payload = payload
         self.arm.set_joint_state(theta0)
-        self._ref_time = -1.0
         self.controller.reset()
         self.metrics = EpisodeMetrics(self.metrics_dt, ("x", "y", "z"), self.command_names)
 
     def _scenario_classical_command(self) -> np.ndarray:
         theta = self.arm.joint_angles()
-        theta_dot = self.arm.joint_velocities()
         if self.sensor_noise_std > 0:
             theta = theta + self.np_random.normal(0.0, self.sensor_noise_std, 4)
         x_d, v_d, _ = self._reference(self.time)
         jac = self.arm.jacobian(theta)
-        self._e = x_d - self.arm.forward_kinematics(theta)
-        self._de = v_d - jac @ theta_dot
-        self._theta, self._theta_dot = theta, theta_dot
-        tau = self.controller.command(self._e, self._de, jac, self.arm.gravity_compensation(theta))
-        self._hde = self.controller.last_half_derivative
-        return tau
+        self.measured_angles = theta
+        self.measured_error = x_d - self.arm.forward_kinematics(theta)
+        self.measured_error_rate = v_d - jac @ self.arm.joint_velocities()
+        return self.controller.command(self.measured_error, self.measured_error_rate, jac,
+                                       self.arm.gravity_compensation(theta))
 
-    def _scenario_observation(self) -> np.ndarray:
-        _, v_d, a_d = self._ref
-        raw = np.concatenate([
-            self._e, self._de, self._hde, self._theta - THETA_REF, self._theta_dot,
-            self.classical_command, v_d[:3], a_d[:3], [self.time / self.setpoint.duration],
-        ])
-        return (raw / self._obs_scale).astype(np.float32)
+    def _scenario_obs_values(self) -> dict[str, float]:
+        _, v_d, a_d = self._reference(self.time)
+        values = zip(("e", "de", "hde"), (self.measured_error, self.measured_error_rate,
+                                          self.controller.last_half_derivative), strict=True)
+        out = {f"{q}_{c}": v[i] for q, v in values for i, c in enumerate(("x", "y", "z", "theta"))}
+        theta, theta_dot = self.measured_angles - THETA_REF, self.arm.joint_velocities()
+        for i in range(4):
+            out.update({f"theta_{i + 1}": theta[i], f"dtheta_{i + 1}": theta_dot[i],
+                        f"tau_c_{i + 1}": self.classical_command[i]})
+        for i, c in enumerate("xyz"):
+            out.update({f"v_ref_{c}": v_d[i], f"a_ref_{c}": a_d[i]})
+        out["phase"] = self.time / self.setpoint.duration
+        return out
 
     def _reference(self, t: float):
-        """Set point at ``t``, evaluated once per instant (the hot path asks several times)."""
-        if t != self._ref_time:
-            self._ref = self.setpoint(t)
-            self._ref_time = t
-        return self._ref
+        """Set point (x, xdot, xddot) at ``t``, evaluated once per instant and set point (a cache of
+        a pure function: the hot path asks several times)."""
+        setpoint, t_cached, ref = self._ref_cache
+        if setpoint is not self.setpoint or t_cached != t:
+            ref = self.setpoint(t)
+            self._ref_cache = (self.setpoint, t, ref)
+        return ref
 
     def tracking_error(self, t: float) -> np.ndarray:
         """True translational error x_d(t) - x of point E (m), from MuJoCo's site."""
@@ -340,24 +374,28 @@ class ScaraTrackingEnv(ControlledEnv, EzPickle):
     def _scenario_record(self, command: np.ndarray, t: float) -> None:
         self.metrics.add(t, self.tracking_error(t), command)
 
+    def _over_error_limit(self) -> bool:
+        """Whether the true error now exceeds ``max_tracking_error`` on an axis (safety, end, cost)."""
+        return bool(np.abs(self.tracking_error(self.time)).max() > self.max_tracking_error)
+
     def _scenario_reward_terms(self, command: np.ndarray) -> dict[str, float]:
-        e = self._e_true = self.tracking_error(self.time)
+        e = self.tracking_error(self.time)
         terms = {
             "tracking": -float(e @ e) / 1e-6 * self.control_dt,
             "effort": -self.effort_weight
             * float(np.sum((command / self.effort_scale) ** 2)) * self.control_dt,
         }
-        if np.abs(e).max() > self.max_tracking_error:
+        if self._over_error_limit():
             terms["safety"] = -100.0
         return terms
 
     def _scenario_terminated(self) -> bool:
-        return bool(np.abs(self._e_true).max() > self.max_tracking_error)
+        return self._over_error_limit()
 
     def _scenario_cost_terms(self, command: np.ndarray) -> dict[str, float]:
         """``tracking_limit``: the error over ``max_tracking_error``; ``saturation``: a torque at
         ``torque_limit`` (the paper bounds neither; both limits are this env's keywords)."""
-        return {"tracking_limit": float(np.abs(self._e_true).max() > self.max_tracking_error),
+        return {"tracking_limit": float(self._over_error_limit()),
                 "saturation": float(self._saturated(command))}
 
     def _scenario_info(self) -> dict:

@@ -67,8 +67,6 @@ ENVS: dict[str, EnvSpec] = {
             env_id="fo_envs/ScaraIsoPath-v0",
             entry_point="fo_envs.envs.rrpr.env:ScaraIsoPathEnv",
             max_episode_steps=1166,  # 2.665 m at 0.25 m/s + 1 s at rest, T = 10 ms
-            listed_controllers=("pd", "pdd"),
-            listed_default_controller="pdd",
             paper="scara-rrpr-pdd-half-position-control (Bruzzone & Bozzini), Sections 3-4",
             scenario="rrpr",
         ),

@@ -118,7 +118,7 @@ def test_default_episode_metrics():
     (dict(speed=0.0), "speed"),
     (dict(path_order="zigzag"), "path_order"),
     (dict(elbow=0.5), "elbow"),
-    (dict(xi=-1.0), "xi overrides"),
+    (dict(xi=-1.0), "xi must be finite and > 0"),
     (dict(scheme="transpose_jacobian", xi=0.9), "xi overrides"),
     (dict(max_tracking_error=0.0), "max_tracking_error"),
 ])
@@ -312,7 +312,7 @@ def test_check_env_benchmark():
 
 def test_benchmark_keywords_pickle():
     clone = pickle.loads(pickle.dumps(ScaraIsoPathEnv(task="benchmark", action_delay=2, speed=0.3)))
-    assert (clone.task, clone.action_delay, clone._paper_path.speed) == ("benchmark", 2, 0.3)
+    assert (clone.task, clone.action_delay, clone.paper_path.speed) == ("benchmark", 2, 0.3)
 
 
 @pytest.mark.slow

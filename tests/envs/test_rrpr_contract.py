@@ -2,11 +2,15 @@
 the migration, and the docs page's tables are the declarations'."""
 
 import hashlib
+import inspect
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from fo_envs.core.contract import arguments_table, observation_table
 from fo_envs.envs.rrpr.env import ScaraIsoPathEnv
 
 #: sha256 (first 16 hex digits) of each episode's observations, rewards, flags and infos, recorded
@@ -182,3 +186,47 @@ if __name__ == "__main__":  # record: python tests/envs/test_rrpr_contract.py (w
     for key in grid() + list(OPTIONS):
         args, kw = _args(key)
         print(f'    "{key}": "{episode_hash(*args, **kw)}",', flush=True)
+
+
+def test_docs_page_tables_are_the_declarations():
+    page = (Path(__file__).resolve().parents[2] / "docs" / "rrpr_scara.md").read_text()
+    # regenerate: fo_envs.core.contract.arguments_table(ScaraIsoPathEnv.params), observation_table(...)
+    assert observation_table(ScaraIsoPathEnv.obs_fields) in page
+    assert arguments_table(ScaraIsoPathEnv.params) in page
+
+
+def test_no_hidden_attribute_passes_between_hooks():
+    """The hooks read state, public attributes (measured_joint_positions) or small methods
+    (measured_error, tracking_error); none stores a _private attribute for a later hook (``_e``
+    and ``_qdot`` used to go from the command to the observation, ``_e_true`` from the reward to
+    the termination)."""
+    for name, fn in vars(ScaraIsoPathEnv).items():
+        if name.startswith("_scenario_"):
+            assert not re.search(r"self\._\w+\s*=", inspect.getsource(fn)), name
+    env = ScaraIsoPathEnv(sensor_noise_std=0.001)
+    obs, _ = env.reset(seed=0)
+    obs, *_ = env.step(np.zeros(4))
+    q_true = env.arm.joint_positions()
+    assert not np.array_equal(env.measured_joint_positions, q_true)  # the noisy measurement...
+    np.testing.assert_array_equal(obs[16:20], ((env.measured_joint_positions - env.q_start) / 1.0)
+                                  .astype(np.float32))  # ...is what is observed
+    np.testing.assert_array_equal(obs[:4], (env.measured_error() / 0.01).astype(np.float32))
+
+
+@pytest.mark.parametrize(("kw", "error", "match"), [
+    (dict(gravity="no"), TypeError, "gravity must be True or False"),  # was bool("no"), i.e. True
+    (dict(gravity_compensation=0), TypeError, "gravity_compensation must be True or False"),
+    (dict(wn=float("nan")), ValueError, "wn must be finite and > 0"),
+    (dict(residual_scale=(1.0, 2.0)), ValueError, "residual_scale must be 4 values"),
+    (dict(command_scale="10"), TypeError, "command_scale must be"),
+    (dict(elbow=True), TypeError, "elbow must be"),
+    (dict(scheme="transpose_jacobian", controller="pd", khd=10.0), ValueError, "Khd = 0"),
+])
+def test_keywords_are_checked_at_construction(kw, error, match):
+    with pytest.raises(error, match=match):
+        ScaraIsoPathEnv(**kw)
+
+
+def test_reset_refuses_options():
+    with pytest.raises(TypeError, match="unknown reset option 'speed'"):
+        ScaraIsoPathEnv().reset(seed=0, options={"speed": 0.5})

@@ -74,8 +74,6 @@ ENVS: dict[str, EnvSpec] = {
             env_id="fo_envs/HybridForce2R-v0",
             entry_point="fo_envs.envs.hybrid_2r.env:HybridForce2REnv",
             max_episode_steps=2000,  # 2 s at Ts = 1 ms
-            listed_controllers=("fo", "pdpi"),
-            listed_default_controller="fo",
             paper="2r-fractional-hybrid-position-force-control (Fonseca Ferreira & Machado 2003)",
             scenario="hybrid",
         ),

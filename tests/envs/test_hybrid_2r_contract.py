@@ -167,3 +167,51 @@ if __name__ == "__main__":  # print BEFORE (run once, with the code before the m
     for key in [*grid_keys(), *OPTIONS, *FULL]:
         args, kw = _case(key)
         print(f'    "{key}": "{episode_hash(*args, **kw)}",', flush=True)
+
+
+def test_docs_page_tables_are_the_declarations():
+    from pathlib import Path
+
+    from fo_envs.core.contract import arguments_table, observation_table
+
+    page = (Path(__file__).resolve().parents[2] / "docs" / "hybrid_2r.md").read_text()
+    # regenerate: fo_envs.core.contract.arguments_table(HybridForce2REnv.params), observation_table(...)
+    assert observation_table(HybridForce2REnv.obs_fields) in page
+    assert arguments_table(HybridForce2REnv.params) in page
+
+
+def test_no_hidden_attribute_passes_between_hooks():
+    """The hooks read state or the public measurement, measured_error and error_rate; none of them
+    stores a _private attribute for a later one (``_meas``, ``_e``, ``_de``, ``_jc`` used to go from
+    the command hook to the observation, info and actuator hooks)."""
+    import inspect
+    import re
+
+    for name, fn in vars(HybridForce2REnv).items():
+        if name.startswith("_scenario_") or name in ("_actuator_command", "_apply_conditions"):
+            assert not re.search(r"self\._\w+\s*=", inspect.getsource(fn)), name
+    env = HybridForce2REnv(sensor_noise_std=1e-3, duration=0.01, pulse_start=0.0)
+    env.reset(seed=0)
+    assert not env.error_rate.any()  # no previous sample at reset
+    env.step(np.zeros(2))
+    m = env.measurement
+    assert not np.array_equal(m.joint_angles, env.arm.joint_angles())  # the noisy angles, as observed
+    y_d, f_d = env.reference(env.time)
+    np.testing.assert_array_equal(env.measured_error,
+                                  [y_d - m.constrained_position[1], f_d - m.contact_force])
+
+
+@pytest.mark.parametrize(("kw", "match"), [
+    (dict(pulse_start=2.0), r"pulse_start \(2.0 s\) must be before the end of the episode \(duration = 2.0"),
+    (dict(duration=4e-4), r"duration \(0.0004 s\) must last at least one control period"),
+    (dict(residual_scale=(1.0, 2.0, 3.0)), "residual_scale must be 2 values"),
+    (dict(restitution=0.0), "restitution must be finite and > 0 and <= 1"),
+])
+def test_relations_and_shapes_are_refused_at_construction(kw, match):
+    with pytest.raises(ValueError, match=match):
+        HybridForce2REnv(**kw)
+
+
+def test_reset_refuses_options():
+    with pytest.raises(TypeError, match="unknown reset option 'pulse'"):
+        HybridForce2REnv(duration=0.01, pulse_start=0.0).reset(seed=0, options={"pulse": "force"})

@@ -3,18 +3,18 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
-from gymnasium.utils import EzPickle
 
 from fo_envs.controllers.hybrid import (
     HYBRID_CONTROLLERS,
     constrained_jacobian,
     hybrid_controller,
 )
-from fo_envs.core.controlled_env import ControlledEnv
+from fo_envs.core.contract import ObsField, Param, ScenarioSetup
+from fo_envs.core.controlled_env import SHARED, ControlledEnv
 from fo_envs.core.metrics import EpisodeMetrics, settling_time
-from fo_envs.core.validation import check_choice, check_time_steps
 from fo_envs.envs.hybrid_2r.model import (
     JOINT_MODELS,
     Hybrid2RArm,
@@ -40,9 +40,17 @@ BENCHMARK_RANGES = {
 BENCHMARK_PULSE = {"position": (1e-3, 4e-3), "force": (0.05, 0.3)}
 #: settling band, as a fraction of the pulse amplitude
 SETTLING_FRACTION = 0.02
-# observation scales (each entry is divided by its scale)
-_E_Y, _DE_Y, _E_F, _DE_F = 0.01, 0.1, 0.1, 10.0  # m, m/s, N, N/s
-_DQ, _QD, _GAP = 0.1, 1.0, 1e-4  # rad, rad/s, rad
+#: the pulse's amplitude when ``pulse_amplitude`` is None: 0.1 m or 0.1 N (Tables I-II)
+PAPER_PULSE_AMPLITUDE = 0.1
+
+
+class Measurement(NamedTuple):
+    """What the controller measures at a sample (``HybridForce2REnv.measurement``)."""
+
+    joint_angles: np.ndarray  #: q (rad), plus ``sensor_noise_std``
+    joint_velocities: np.ndarray  #: dq/dt (rad/s)
+    constrained_position: np.ndarray  #: {x_c, y_c} (m) from the measured q
+    contact_force: float  #: F_c (N), MuJoCo's contact force (an ideal force sensor)
 
 
 def step_response_metrics(t, r, t_on: float, t_off: float, amplitude: float,
@@ -69,16 +77,21 @@ def step_response_metrics(t, r, t_on: float, t_off: float, amplitude: float,
             "settling_time": float(ts)}
 
 
-class HybridForce2REnv(ControlledEnv, EzPickle):
+class HybridForce2REnv(ControlledEnv):
     """2R arm, hybrid position/force control: FO or PD/PI (Fonseca Ferreira & Machado 2003).
 
-    The default episode is one of the paper's experiments: the arm at {x, y} = {1, 1}
-    presses on the surface (theta = pi/2, a vertical wall; M, B, K = 1e-3, 1, 1e2) with
-    the preload F_cd = 1 N, and a rectangular pulse of 0.1 m on the position reference
-    y_cd (``pulse="position"``) or of 0.1 N on the force reference F_cd (``"force"``)
-    starts at 0.1 s and lasts ``pulse_length``. Ts = 1 ms.
+    ## Description
 
-    ## Action space (Box(-1, 1, (2,)))
+    The default episode is one of the paper's experiments: the arm at {x, y} = {1, 1} m
+    presses on the surface (theta = pi/2, a vertical wall; M, B, K = 1e-3, 1, 1e2, eq. 3) with
+    the preload F_cd = 1 N, and a rectangular pulse of 0.1 m on the position reference
+    y_cd (``pulse="position"``, Table I) or of 0.1 N on the force reference F_cd (``"force"``,
+    Table II) starts at 0.1 s and lasts ``pulse_length``. Ts = 1 ms; the joints are ideal, have
+    dynamic backlash (eq. 7) or are flexible (eq. 8) (``joint_model``).
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)``:
 
     | i | command | residual mode: added | direct mode |
     |---|---|---|---|
@@ -88,41 +101,27 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
     The command is the Cartesian force the controller asks of the gripper, in the
     surface frame: the position loop's output (along y_c), the force loop's output plus
     the force reference (along x_c) and the gravity compensation J_c^-T G(q). The joint
-    torques are tau = J_c(q_k)^T f, held over the control period.
+    torques are tau = J_c(q_k)^T f (eq. 4), held over the control period, with J_c at the
+    measured q_k (``measurement``).
 
-    ## Observation space (Box(-inf, inf, (19,)), float32)
+    ## Observation Space
 
-    | i | name | meaning | scale |
-    |---|---|---|---|
-    | 0 | e_y | y_cd - y_c | / 0.01 m |
-    | 1 | de_y | its backward difference | / 0.1 m/s |
-    | 2 | e_f | F_cd - F_c | / 0.1 N |
-    | 3 | de_f | its backward difference | / 10 N/s |
-    | 4 | y_c | y_c minus the operating point | / 0.1 m |
-    | 5 | x_c | x_c minus the operating point (into the surface) | / 0.01 m |
-    | 6 | f_c | contact force F_c | / preload |
-    | 7-8 | q_1, q_2 | link angles minus the operating point | / 0.1 rad |
-    | 9-10 | dq_1, dq_2 | link velocities | / 1 rad/s |
-    | 11-12 | gap_1, gap_2 | motor minus link angle (0 for ideal joints) | / 1e-4 rad |
-    | 13-14 | f_n_c, f_t_c | the classical command | / command_scale |
-    | 15 | y_ref | y_cd minus the operating point | / 0.1 m |
-    | 16 | f_ref | F_cd minus the preload | / 0.1 N |
-    | 17 | pulse_on | 1 while the pulse is on | 1 |
-    | 18 | phase | t / duration | 1 |
+    ``Box(-inf, inf, (19,), float32)``, each entry divided by its scale (``obs_fields``); the
+    operating point is the tip at {1, 1} m:
 
-    ## Reward
+    [[OBSERVATION]]
+
+    ``measurement`` holds what the controller measured at the latest sample, ``measured_error``
+    the errors [e_y, e_f] it saw (with the sensor noise) and ``error_rate`` their backward
+    difference (0 at reset).
+
+    ## Rewards
 
     ``tracking = -((e_y / position_scale)^2 + (e_f / force_scale)^2) Ts`` (its sum is
     -ise in those units), ``effort = -effort_weight sum_i (tau_i / effort_scale)^2 Ts``,
     ``contact = -contact_penalty Ts`` while F_c = 0 (contact lost), ``force_peak =
-    -force_penalty (F_c / force_limit - 1) Ts`` while F_c > force_limit.
-
-    ## Arguments (the task; the others are in docs/hybrid_2r.md)
-
-    * ``task``: ``"paper"`` (default, the episode above) or ``"benchmark"`` (conditions drawn
-      at ``reset(seed=...)``, below).
-    * ``action_delay``: control periods (1 ms each) between a command and its application (0).
-    * ``sensor_noise_std``: Gaussian noise (rad) on the link angles the controller measures (0).
+    -force_penalty (F_c / force_limit - 1) Ts`` while F_c > force_limit. They sum to the
+    reward (``info["reward_terms"]``).
 
     ## Starting State
 
@@ -133,13 +132,24 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
     preload - K offset), the pulse of the ``pulse`` kind (sign, 1-4 mm or 0.05-0.3 N, start
     0.05-0.5 s, length 0.3-1.2 s) and, with ``joint_model="backlash"``, the clearance h
     (0.9e-4 to 3.6e-4 rad). The observation has the references and the measurements, never
-    these parameters. Ranges suit the default 2 s ``duration``.
+    these parameters. Ranges suit the default 2 s ``duration``. ``reset`` takes no options.
 
     ## Episode End
 
     Truncated at ``duration`` (2 s); terminated only if the simulation diverges. Losing contact
-    does not end it. Each step's ``info["cost"]``: ``contact_lost`` (F_c = 0) plus
-    ``force_limit`` (F_c > ``force_limit``); the episode's metrics sum them.
+    does not end it.
+
+    ## Cost (``info["cost"]``, ``info["cost_terms"]``)
+
+    ``contact_lost`` (F_c = 0) plus ``force_limit`` (F_c > ``force_limit``); the episode's
+    metrics sum them.
+
+    ## Arguments
+
+    Keyword-only (``env.keywords`` holds them as checked; a bad one raises ``ValueError`` or
+    ``TypeError`` naming it at construction):
+
+    [[ARGUMENTS]]
 
     ## Version History
 
@@ -147,114 +157,131 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
       and contact_penalty (10 -> 1000 per second) changed; classical episodes did not.
     * v0: task, action_delay and info['cost'] added (sensor_noise_std was there); the default
       (paper) episode is unchanged.
+    * v0: on the scenario contract (issue 15): keywords are keyword-only and all checked at
+      construction (types, NaN, inf, bounds, lengths; ``pulse_start`` before the end);
+      ``reset`` refuses options. Every episode is bit-identical (tests/envs/test_hybrid_2r_contract.py).
     """
 
-    def __init__(
-        self,
-        controller: str = "fo",
-        joint_model: str = "ideal",
-        action_mode: str = "residual",
-        pulse: str = "position",
-        pulse_amplitude: float | None = None,
-        pulse_start: float = 0.1,
-        pulse_length: float = 1.0,
-        duration: float = 2.0,
-        surface_theta: float = np.pi / 2,
-        surface_mass: float = 1e-3,
-        surface_damping: float = 1.0,
-        surface_stiffness: float = 1e2,
-        preload: float = 1.0,
-        backlash: float = 1.8e-4,
-        restitution: float = 0.8,
-        km: float = 2e6,
-        bm: float = 1e4,
-        control_dt: float = 1e-3,
-        physics_dt: float = 5e-5,
-        residual_scale=(1000.0, 1000.0),
-        command_scale=(500.0, 500.0),
-        position_scale: float = 0.1,
-        force_scale: float = 0.1,
-        effort_scale: float = 100.0,
-        effort_weight: float = 0.01,
-        contact_penalty: float = 1000.0,
-        force_limit: float = 5.0,
-        force_penalty: float = 10.0,
-        sensor_noise_std: float = 0.0,
-        render_mode: str | None = None,
-        task: str = "paper",
-        action_delay: int = 0,
-    ):
-        EzPickle.__init__(
-            self, controller, joint_model, action_mode, pulse, pulse_amplitude, pulse_start,
-            pulse_length, duration, surface_theta, surface_mass, surface_damping,
-            surface_stiffness, preload, backlash, restitution, km, bm, control_dt, physics_dt,
-            residual_scale, command_scale, position_scale, force_scale, effort_scale,
-            effort_weight, contact_penalty, force_limit, force_penalty, sensor_noise_std,
-            render_mode, task, action_delay,
-        )
-        # first: the model and the controller divide by the time steps
-        check_time_steps(control_dt, physics_dt)
-        check_choice("controller", controller, HYBRID_CONTROLLERS)
-        check_choice("joint_model", joint_model, JOINT_MODELS)
-        check_choice("pulse", pulse, PULSES)
-        for name, v in (("pulse_start", pulse_start), ("effort_weight", effort_weight),
-                        ("contact_penalty", contact_penalty), ("force_penalty", force_penalty),
-                        ("sensor_noise_std", sensor_noise_std)):
-            if not np.isfinite(v) or v < 0:
-                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
-        for name, v in (("pulse_length", pulse_length), ("duration", duration),
-                        ("position_scale", position_scale), ("force_scale", force_scale),
-                        ("effort_scale", effort_scale), ("force_limit", force_limit)):
-            if not np.isfinite(v) or v <= 0:
-                raise ValueError(f"{name} must be finite and > 0, got {v!r}")
-        if pulse_start >= duration:
-            raise ValueError(f"pulse_start ({pulse_start} s) must be before the end ({duration} s)")
-        amp = (0.1 if pulse_amplitude is None else float(pulse_amplitude))
-        if not np.isfinite(amp):
-            raise ValueError(f"pulse_amplitude must be finite, got {pulse_amplitude!r}")
-        self.controller_name = controller
-        self.joint_model = joint_model
-        surface = Surface(theta=surface_theta, mass=surface_mass, damping=surface_damping,
-                          stiffness=surface_stiffness, preload=preload)
-        self.arm = Hybrid2RArm(joint_model, joints=JointParams(backlash, restitution, km, bm),
-                               surface=surface, sim=SimParams(physics_dt=physics_dt))
-        self.surface = self.arm.surface
-        self.mj_model, self.mj_data = self.arm.model, self.arm.data
-        self.controller = hybrid_controller(controller, control_dt)
-        self.pulse, self.pulse_amplitude = pulse, amp
-        self.pulse_start, self.pulse_length, self.duration = pulse_start, pulse_length, duration
-        self.position_scale, self.force_scale = float(position_scale), float(force_scale)
-        self.effort_scale, self.effort_weight = float(effort_scale), float(effort_weight)
-        self.contact_penalty, self.force_limit = float(contact_penalty), float(force_limit)
-        self.force_penalty, self.sensor_noise_std = float(force_penalty), float(sensor_noise_std)
+    controllers = HYBRID_CONTROLLERS
+    default_controller = "fo"
+    command_names = ("f_n", "f_t")
+    obs_fields = (
+        ObsField("e_y", "m", "0.01", "y_cd - y_c, measured (y_c from the measured link angles)"),
+        ObsField("de_y", "m/s", "0.1", "its backward difference"),
+        ObsField("e_f", "N", "0.1", "F_cd - F_c, measured"),
+        ObsField("de_f", "N/s", "10", "its backward difference"),
+        ObsField("y_c", "m", "0.1", "position along the surface minus the operating point, measured"),
+        ObsField("x_c", "m", "0.01", "position into the surface minus the operating point, measured"),
+        ObsField("f_c", "N", "preload", "contact force F_c"),
+        ObsField("q_1", "rad", "0.1", "link 1 angle minus the operating point, measured"),
+        ObsField("q_2", "rad", "0.1", "link 2 angle minus the operating point, measured"),
+        ObsField("dq_1", "rad/s", "1", "link 1 velocity"),
+        ObsField("dq_2", "rad/s", "1", "link 2 velocity"),
+        ObsField("gap_1", "rad", "1e-4", "motor 1 angle minus link 1 angle (0 for ideal joints)"),
+        ObsField("gap_2", "rad", "1e-4", "motor 2 angle minus link 2 angle (0 for ideal joints)"),
+        ObsField("f_n_c", "N", "command_scale[0]", "the classical command f_n"),
+        ObsField("f_t_c", "N", "command_scale[1]", "the classical command f_t"),
+        ObsField("y_ref", "m", "0.1", "y_cd, the position reference, minus the operating point"),
+        ObsField("f_ref", "N", "0.1", "F_cd, the force reference, minus the preload"),
+        ObsField("pulse_on", "1", "1", "1 while the pulse is on"),
+        ObsField("phase", "1", "1", "t / duration"),
+    )
+    scenario_params = (
+        Param("joint_model", str, "ideal", "`ideal` transmissions, dynamic `backlash` (eq. 7) or "
+              "`flexible` joints (eq. 8)", choices=JOINT_MODELS),
+        Param("pulse", str, "position", "the reference the pulse is on: y_cd (`position`, Table I) or "
+              "F_cd (`force`, Table II)", choices=PULSES),
+        Param("pulse_amplitude", float, None, "the pulse's height (paper task), m or N by `pulse`; "
+              "None: 0.1", unit="m or N", optional=True),
+        Param("pulse_start", float, 0.1, "when the pulse starts (paper task); before the end", unit="s",
+              ge=0),
+        Param("pulse_length", float, 1.0, "how long the pulse lasts (paper task)", unit="s", gt=0),
+        Param("duration", float, 2.0, "episode length", unit="s", gt=0),
+        Param("surface_theta", float, np.pi / 2, "the surface's angle theta (Figure 1; pi/2: a vertical "
+              "wall)", unit="rad"),
+        Param("surface_mass", float, 1e-3, "M of eq. 3 (the paper prints 1e3; docs/hybrid_2r.md)",
+              unit="kg", gt=0),
+        Param("surface_damping", float, 1.0, "B of eq. 3", unit="N s/m", ge=0),
+        Param("surface_stiffness", float, 1e2, "K of eq. 3", unit="N/m", gt=0),
+        Param("preload", float, 1.0, "F_cd at the operating point, the tip's force at rest (not in "
+              "the paper)", unit="N", gt=0),
+        Param("backlash", float, 1.8e-4, "h, each joint's total clearance (joint_model='backlash')",
+              unit="rad", gt=0),
+        Param("restitution", float, 0.8, "epsilon of eq. 7, the backlash impacts' coefficient of "
+              "restitution", gt=0, le=1),
+        Param("km", float, 2e6, "K_m of eq. 8, the transmission's stiffness (joint_model='flexible')",
+              unit="N m/rad", gt=0),
+        Param("bm", float, 1e4, "B_m of eq. 8, the motor's viscous damping (joint_model='flexible')",
+              unit="N m s/rad", gt=0),
+        SHARED["control_dt"].replace(default=1e-3, meaning="Ts, the controller's sampling period (the "
+                                     "paper's 1 kHz), one env step"),
+        SHARED["physics_dt"].replace(default=5e-5, meaning="MuJoCo's time step (50 us: what the backlash "
+                                     "impacts need); control_dt must be a whole multiple of it"),
+        SHARED["residual_scale"].replace(default=(1000.0, 1000.0), unit="N",
+                                         meaning="Cartesian force added per unit of residual action"),
+        SHARED["command_scale"].replace(default=(500.0, 500.0), unit="N",
+                                        meaning="Cartesian force per unit of direct action (and the "
+                                        "scale of f_n_c, f_t_c in the observation)"),
+        Param("position_scale", float, 0.1, "e_y's scale in the tracking term and the metrics",
+              unit="m", gt=0),
+        Param("force_scale", float, 0.1, "e_f's scale in the tracking term and the metrics", unit="N",
+              gt=0),
+        Param("effort_scale", float, 100.0, "the joint torques' scale in the effort term", unit="N m",
+              gt=0),
+        SHARED["effort_weight"].replace(default=0.01),
+        Param("contact_penalty", float, 1000.0, "the contact term's rate while F_c = 0", unit="1/s", ge=0),
+        Param("force_limit", float, 5.0, "F_c beyond it: the force_peak term and the force_limit cost",
+              unit="N", gt=0),
+        Param("force_penalty", float, 10.0, "the force_peak term's rate per unit of F_c / force_limit - 1",
+              unit="1/s", ge=0),
+        SHARED["sensor_noise_std"].replace(unit="rad", meaning="Gaussian noise on the link angles the "
+                                           "controller measures (from the env's np_random)"),
+    )
+
+    # ---- construction (ControlledEnv.__init__ calls these, in this order) ----------------------
+    def _scenario_check(self, kw) -> None:
+        if round(kw.duration / kw.control_dt) < 1:
+            raise ValueError(f"duration ({kw.duration} s) must last at least one control period "
+                             f"(control_dt = {kw.control_dt} s)")
+        if kw.pulse_start >= kw.duration:
+            raise ValueError(f"pulse_start ({kw.pulse_start} s) must be before the end of the episode "
+                             f"(duration = {kw.duration} s)")
+
+    def _scenario_build(self, kw) -> ScenarioSetup:
+        self.joint_model = kw.joint_model
+        surface, backlash, (amp, start, length) = self._paper_case()
+        self.arm = Hybrid2RArm(kw.joint_model, joints=JointParams(backlash, kw.restitution, kw.km, kw.bm),
+                               surface=surface, sim=SimParams(physics_dt=kw.physics_dt))
+        self.controller = hybrid_controller(kw.controller, kw.control_dt)
+        self.pulse, self.pulse_amplitude = kw.pulse, amp
+        self.pulse_start, self.pulse_length, self.duration = start, length, kw.duration
+        self.position_scale, self.force_scale, self.effort_scale = (
+            kw.position_scale, kw.force_scale, kw.effort_scale)
+        self.contact_penalty, self.force_limit, self.force_penalty = (
+            kw.contact_penalty, kw.force_limit, kw.force_penalty)
         self.q_op = self.arm.q_op.copy()
         self.xc_op = self.arm.constrained_position(self.q_op)
-        obs_names = ("e_y", "de_y", "e_f", "de_f", "y_c", "x_c", "f_c", "q_1", "q_2", "dq_1",
-                     "dq_2", "gap_1", "gap_2", "f_n_c", "f_t_c", "y_ref", "f_ref", "pulse_on",
-                     "phase")
-        self._setup(
-            control_dt=control_dt, physics_dt=physics_dt,
-            n_steps=int(round(duration / control_dt)), action_mode=action_mode,
-            command_names=("f_n", "f_t"), residual_scale=residual_scale,
-            command_scale=command_scale, command_limit=None, obs_names=obs_names,
-            render_mode=render_mode, task=task, action_delay=action_delay,
+        command_scale = np.broadcast_to(kw.command_scale, (2,))
+        return ScenarioSetup(
+            model=self.arm.model, data=self.arm.data, n_steps=int(round(kw.duration / kw.control_dt)),
+            residual_scale=kw.residual_scale, command_scale=kw.command_scale, command_limit=None,
+            obs_scales={"0.01": 0.01, "0.1": 0.1, "10": 10.0, "1": 1.0, "1e-4": 1e-4, "preload": kw.preload,
+                        "command_scale[0]": command_scale[0], "command_scale[1]": command_scale[1]},
         )
-        # the paper's case, restored by every reset before the episode's conditions apply
-        self._nominal = {"surface": self.surface, "backlash": self.arm.joints.backlash,
-                         "pulse": (self.pulse_amplitude, self.pulse_start, self.pulse_length)}
-        self._obs_scale = np.array([
-            _E_Y, _DE_Y, _E_F, _DE_F, 0.1, 0.01, preload, _DQ, _DQ, _QD, _QD, _GAP, _GAP,
-            *self.command_scale, 0.1, 0.1, 1.0, 1.0])
-        self._reset_buffers()
 
-    def _reset_buffers(self) -> None:
-        self.metrics = EpisodeMetrics(self.control_dt, ("y", "f"), ("tau_1", "tau_2"))
-        self._samples: list[tuple[float, float, float]] = []  # t, y_c - y_op, F_c
-        self._e = np.zeros(2)
-        self._de = np.zeros(2)
-        self._meas = (self.q_op.copy(), np.zeros(2), self.xc_op.copy(), self.surface.preload)
-        self._first = True
-        self._jc = np.eye(2)
+    def _paper_case(self) -> tuple[Surface, float, tuple[float, float, float]]:
+        """The paper task's surface, clearance and pulse (amplitude, start, length), from the keywords:
+        the model is built with them and every reset restores them before the conditions apply."""
+        kw = self.keywords
+        surface = Surface(theta=kw.surface_theta, mass=kw.surface_mass, damping=kw.surface_damping,
+                          stiffness=kw.surface_stiffness, preload=kw.preload)
+        amp = PAPER_PULSE_AMPLITUDE if kw.pulse_amplitude is None else kw.pulse_amplitude
+        return surface, kw.backlash, (amp, kw.pulse_start, kw.pulse_length)
+
+    @property
+    def surface(self) -> Surface:
+        """The surface of this episode (the paper's, or the benchmark's draw)."""
+        return self.arm.surface
 
     # ---- references ------------------------------------------------------------------
     def pulse_on(self, t: float) -> bool:
@@ -290,15 +317,13 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
     def _apply_conditions(self) -> None:
         """Restore the paper's case, then apply ``task_conditions`` (empty for the paper task)."""
         c = self.task_conditions
-        surface = self._nominal["surface"]
+        surface, backlash, (amp, start, length) = self._paper_case()
         if c:
             surface = replace(surface, stiffness=c["surface_stiffness"], damping=c["surface_damping"],
                               mass=c["surface_mass"])
         self.arm.set_surface(surface, c.get("surface_offset", 0.0))
-        self.surface = self.arm.surface
         if self.joint_model == "backlash":
-            self.arm.set_backlash(c.get("backlash", self._nominal["backlash"]))
-        amp, start, length = self._nominal["pulse"]
+            self.arm.set_backlash(c.get("backlash", backlash))
         self.pulse_amplitude = c.get("pulse_amplitude", amp)
         self.pulse_start = c.get("pulse_start", start)
         self.pulse_length = c.get("pulse_length", length)
@@ -318,50 +343,61 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
         tau0 = self.arm.gravity(q) + self.arm.jacobian(q).T @ (self.surface.normal * self.surface.preload)
         self.arm.set_state(q, motor_offset=self.arm.static_offset(tau0))
         self.controller.reset()
-        self._reset_buffers()
-        self._first = True
+        self.metrics = EpisodeMetrics(self.control_dt, ("y", "f"), ("tau_1", "tau_2"))
+        #: (t, y_c - y_op, F_c) at each metrics sample of the episode (the step-response metrics)
+        self.samples: list[tuple[float, float, float]] = []
+        #: the errors [y_cd - y_c, F_cd - F_c] the controller saw at the latest sample (m, N; None
+        #: before the first), and their backward difference (m/s, N/s; 0 on the first sample)
+        self.measured_error: np.ndarray | None = None
+        self.error_rate = np.zeros(2)
 
-    def _measure(self):
+    def _measure(self) -> Measurement:
         q = self.arm.joint_angles()
         if self.sensor_noise_std > 0:
             q = q + self.np_random.normal(0.0, self.sensor_noise_std, 2)
-        return q, self.arm.joint_velocities(), self.arm.constrained_position(q), self.arm.contact_force()
+        return Measurement(q, self.arm.joint_velocities(), self.arm.constrained_position(q),
+                           self.arm.contact_force())
 
     def _scenario_classical_command(self) -> np.ndarray:
-        q, qd, xc, fc = self._meas = self._measure()
+        #: what the controller measured at this sample (its input; observed)
+        self.measurement = m = self._measure()
         y_d, f_d = self.reference(self.time)
-        e = np.array([y_d - xc[1], f_d - fc])
-        self._de = np.zeros(2) if self._first else (e - self._e) / self.control_dt
-        self._e, self._first = e, False
-        p = self.arm.params
-        jc = constrained_jacobian(q, p.r1, p.r2, self.surface.theta)
+        e = np.array([y_d - m.constrained_position[1], f_d - m.contact_force])
+        self.error_rate = (np.zeros(2) if self.measured_error is None
+                           else (e - self.measured_error) / self.control_dt)
+        self.measured_error = e
         f = self.controller.command(np.array([0.0, e[0]]), np.array([e[1], 0.0]),
                                     np.array([f_d, 0.0]))
-        self._jc = jc
-        return f + np.linalg.solve(jc.T, self.arm.gravity(q))
+        return f + np.linalg.solve(self._command_jacobian().T, self.arm.gravity(m.joint_angles))
+
+    def _command_jacobian(self) -> np.ndarray:
+        """J_c(q_k) of eq. 4 at the latest measured link angles (those the command was computed from)."""
+        p = self.arm.params
+        return constrained_jacobian(self.measurement.joint_angles, p.r1, p.r2, self.surface.theta)
 
     def _actuator_command(self, command: np.ndarray) -> np.ndarray:
         """The joint torques tau = J_c(q_k)^T f for the Cartesian command f (eq. 4)."""
-        return self._jc.T @ command
+        return self._command_jacobian().T @ command
 
-    def _scenario_observation(self) -> np.ndarray:
-        q, qd, xc, fc = self._meas
+    def _scenario_obs_values(self) -> dict[str, float]:
+        q, qd, xc, fc = self.measurement
+        e, de = self.measured_error, self.error_rate
         y_d, f_d = self.reference(self.time)
+        dq = q - self.q_op
         gap = self.arm.motor_angles() - self.arm.joint_angles()
-        raw = np.concatenate([
-            [self._e[0], self._de[0], self._e[1], self._de[1], xc[1] - self.xc_op[1],
-             xc[0] - self.xc_op[0], fc], q - self.q_op, qd, gap, self.classical_command,
-            [y_d - self.xc_op[1], f_d - self.surface.preload, float(self.pulse_on(self.time)),
-             self.time / self.duration],
-        ])
-        return (raw / self._obs_scale).astype(np.float32)
+        u = self.classical_command
+        return {"e_y": e[0], "de_y": de[0], "e_f": e[1], "de_f": de[1], "y_c": xc[1] - self.xc_op[1],
+                "x_c": xc[0] - self.xc_op[0], "f_c": fc, "q_1": dq[0], "q_2": dq[1], "dq_1": qd[0],
+                "dq_2": qd[1], "gap_1": gap[0], "gap_2": gap[1], "f_n_c": u[0], "f_t_c": u[1],
+                "y_ref": y_d - self.xc_op[1], "f_ref": f_d - self.surface.preload,
+                "pulse_on": float(self.pulse_on(self.time)), "phase": self.time / self.duration}
 
     def _scenario_record(self, command: np.ndarray, t: float) -> None:
         y_d, f_d = self.reference(t)
         yc = self.arm.constrained_position(self.arm.joint_angles())[1]
         fc = self.arm.contact_force()
         self.metrics.add(t, (y_d - yc, f_d - fc), command)
-        self._samples.append((t, yc - self.xc_op[1], fc))
+        self.samples.append((t, yc - self.xc_op[1], fc))
 
     def _scenario_reward_terms(self, command: np.ndarray) -> dict[str, float]:
         t = self.time
@@ -380,7 +416,7 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
         return terms
 
     def _scenario_info(self) -> dict:
-        return {"contact_force": self._meas[3], "applied_force": self.applied_command.copy()}
+        return {"contact_force": self.measurement.contact_force, "applied_force": self.applied_command.copy()}
 
     def _scenario_metrics(self) -> dict:
         out = self.metrics.summary()
@@ -394,7 +430,7 @@ class HybridForce2REnv(ControlledEnv, EzPickle):
             e_mean=float(np.abs(en).sum(axis=1).mean()) if en.size else 0.0,
             ise_y=float((e[:, 0] ** 2).sum() * dt), ise_f=float((e[:, 1] ** 2).sum() * dt),
         )
-        s = np.array(self._samples) if self._samples else np.zeros((0, 3))
+        s = np.array(self.samples) if self.samples else np.zeros((0, 3))
         t_off = self.pulse_start + self.pulse_length
         fc = s[:, 2]
         out["contact_loss_time"] = float((fc <= 0.0).sum() * dt)

@@ -136,7 +136,7 @@ def sine_response(joint_model: str, controller: str, inp: str, omega: float,
             break
     if info["diverged"]:
         return complex(np.nan), complex(np.nan)
-    s = np.array(env._samples)
+    s = np.array(env.samples)
     w = s[:, 0] >= t_warm
     t = s[w, 0]
     basis = np.column_stack([np.sin(omega * t), np.cos(omega * t), np.ones_like(t)])

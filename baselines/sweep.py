@@ -584,12 +584,15 @@ def _optuna_space(space: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _sampler(search: Mapping[str, Any]):
+def _sampler(search: Mapping[str, Any], offset: int = 0):
+    """The study's sampler, seeded with the config's seed plus ``offset`` (the trials a resumed study
+    holds already: the same seed would propose its first values again)."""
     import optuna
 
+    seed = search["seed"] + offset
     if search["sampler"] == "random":
-        return optuna.samplers.RandomSampler(seed=search["seed"])
-    return optuna.samplers.TPESampler(seed=search["seed"])
+        return optuna.samplers.RandomSampler(seed=seed)
+    return optuna.samplers.TPESampler(seed=seed)
 
 
 def make_search_trial(base: Mapping[str, Any], params: Mapping[str, Any]) -> dict[str, Any]:
@@ -614,6 +617,8 @@ def _search_local(base, search, workers, out, handle, code) -> None:
     study = optuna.create_study(study_name=base["name"], storage=storage, load_if_exists=True,
                                 direction="maximize" if search["mode"] == "max" else "minimize",
                                 sampler=_sampler(search))
+    if study.trials:
+        study.sampler = _sampler(search, offset=len(study.trials))
     state = optuna.trial.TrialState
     for t in study.trials:  # asked by a run that was killed: fail it (not counted), ask its values again
         if t.state == state.RUNNING:

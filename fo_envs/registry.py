@@ -99,8 +99,6 @@ ENVS: dict[str, EnvSpec] = {
             env_id="fo_envs/CableAnkleRehab-v0",
             entry_point="fo_envs.envs.ankle.env:CableAnkleRehabEnv",
             max_episode_steps=1000,  # 0 to -40 deg in 8 s, held 2 s, at 100 Hz
-            listed_controllers=("pid",),
-            listed_default_controller="pid",
             paper="cableankle-rehabilitation-control (Venkata Sai Prathyush, Ceccarelli & Russo 2022)",
             scenario="ankle",
         ),

@@ -35,7 +35,9 @@ class Param:
     (a whole number, not a bool), ``bool`` or ``str``. ``shape`` is None (a scalar), ``n`` (a
     sequence of exactly n values) or ``PER_ACTUATOR`` (a scalar or one value per actuator). The
     bounds ``gt``, ``ge``, ``lt``, ``le``, ``ne`` hold for every value; ``choices`` lists the only
-    values allowed; ``optional`` allows None (``meaning`` says what None does)."""
+    values allowed; ``optional`` allows None (``meaning`` says what None does). Any other class
+    (e.g. ``collections.abc.Callable``, ``Mapping``) takes any instance of it, as given; the
+    scenario's ``_scenario_check`` checks its content."""
 
     name: str
     type: type
@@ -66,7 +68,7 @@ class Param:
             if self.type is int:
                 text = text.replace("finite", "a whole number", 1)
         else:
-            text = "True or False" if self.type is bool else "any string"
+            text = {bool: "True or False", str: "any string"}.get(self.type) or f"a {self.type.__name__}"
         if self.shape == PER_ACTUATOR:
             text += ", one value or one per actuator"
         elif self.shape is not None:
@@ -100,6 +102,10 @@ class Param:
         return tuple(self._check_one(v, value) for v in value)
 
     def _check_one(self, v, whole):
+        if self.type not in (bool, str, int, float):  # an object: a callable, a mapping...
+            if not isinstance(v, self.type):
+                raise TypeError(self._message(whole, self.allowed()))
+            return v
         if self.type is bool:
             if not isinstance(v, (bool, np.bool_)):
                 raise TypeError(self._message(whole, "True or False"))

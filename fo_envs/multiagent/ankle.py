@@ -20,34 +20,73 @@ Both observe the single-agent observation (27 entries, ``obs_names``). Rewards:
 
 Cooperative training: ``mode="cooperative"`` (the device's admittance follows the patient's
 moment); resistive training: ``mode="resistive"``.
+
+Keywords: ``CableAnkleRehabEnv.params`` (defaults ``mode="cooperative"`` and ``patient=Patient()``:
+no moment profile under the agent's) and ``patient_scale``, ``patient_effort_weight``
+(``CableAnkleDevicePatientEnv.params``), keyword-only, checked at construction by the same
+declarations; reset option ``patient_moment`` (``reset_options``). An error names the keyword as
+given and this class.
 """
 
 from __future__ import annotations
+
+import inspect
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from fo_envs.core.contract import PER_ACTUATOR, Param, check_keywords
 from fo_envs.core.validation import check_agent_actions
 from fo_envs.envs.ankle.env import PAPER_RESISTIVE_MOMENT, CableAnkleRehabEnv, Patient
 
 _DEG = np.pi / 180.0
+#: this env's own keywords (one value per patient axis x, y, z, or one for all)
+OWN_PARAMS = (
+    Param("patient_scale", float, (0.2, 0.5, 0.2), "the patient agent's moment per unit of action on x, "
+          "y, z (frame A); 0.5 N m about y is the paper's resistive moment", unit="N m", gt=0,
+          shape=PER_ACTUATOR),
+    Param("patient_effort_weight", float, 0.1, "weight of the patient's effort term (not in resistive "
+          "mode)", ge=0),
+)
+#: the single-agent env's keywords, with this env's defaults (the patient agent is the muscles)
+ENV_PARAMS = tuple(
+    p.replace(default="cooperative") if p.name == "mode"
+    else p.replace(default=Patient(), meaning="the muscles' moment profile under the patient agent's "
+                   "(N m, frame A); default: none") if p.name == "patient"
+    else p for p in CableAnkleRehabEnv.params)
 
 
 class CableAnkleDevicePatientEnv(ParallelEnv):
     """Two agents on CABLEankle: ``device`` (cable-velocity residual) and ``patient`` (muscle moment)."""
 
     metadata = {"name": "cable_ankle_device_patient_v0", "render_modes": ["rgb_array"]}
+    #: every keyword: the single-agent env's (``ENV_PARAMS``), then this env's (``OWN_PARAMS``)
+    params = (*ENV_PARAMS, *OWN_PARAMS)
+    #: the keys ``reset(options=...)`` takes
+    reset_options = (
+        Param("patient_moment", float, None, "the patient's moment before its first action (frame A); None: "
+              "the prescribed resistance in resistive mode, else zero", unit="N m", shape=3, optional=True),
+    )
+    __signature__ = inspect.Signature([inspect.Parameter(p.name, inspect.Parameter.KEYWORD_ONLY,
+                                                         default=p.default, annotation=p.type_name())
+                                       for p in params])
 
-    def __init__(self, mode: str = "cooperative", patient_scale=(0.2, 0.5, 0.2),
-                 patient_effort_weight: float = 0.1, render_mode: str | None = None, **env_kwargs):
-        scale = np.broadcast_to(np.asarray(patient_scale, float), (3,)).copy()
-        if not np.all(np.isfinite(scale)) or np.any(scale <= 0):
-            raise ValueError(f"patient_scale must be finite and > 0 on x, y, z, got {patient_scale!r}")
-        if not np.isfinite(patient_effort_weight) or patient_effort_weight < 0:
-            raise ValueError(f"patient_effort_weight must be finite and >= 0, got {patient_effort_weight!r}")
-        env_kwargs.setdefault("patient", Patient())  # the patient agent is the muscles
-        self.env = CableAnkleRehabEnv(mode=mode, render_mode=render_mode, **env_kwargs)
+    def __init__(self, **kwargs):
+        owner, own_names = type(self).__name__, {p.name for p in OWN_PARAMS}
+        # an unknown name first, so that it is reported with every valid name (this env's and the
+        # single env's); then each table with its own number of values per axis or actuator
+        known = {p.name for p in self.params}
+        check_keywords(self.params, {k: v for k, v in kwargs.items() if k not in known}, owner=owner)
+        own = check_keywords(OWN_PARAMS, {k: v for k, v in kwargs.items() if k in own_names}, owner=owner,
+                             n_actuators=3)
+        env_kwargs = {"mode": "cooperative", "patient": Patient(),  # the patient agent is the muscles
+                      **{k: v for k, v in kwargs.items() if k not in own_names}}
+        kw = check_keywords(ENV_PARAMS, env_kwargs, owner=owner, n_actuators=4)
+        self.env = CableAnkleRehabEnv(**env_kwargs)
+        mode, render_mode = kw.mode, kw.render_mode
+        scale = np.broadcast_to(np.asarray(own.patient_scale, float), (3,)).copy()
+        patient_effort_weight = own.patient_effort_weight
         self.metadata = {**type(self).metadata, "render_fps": self.env.metadata["render_fps"]}  # 1/control_dt
         if mode == "resistive":  # the device plans its tensions for the prescribed resistance
             self.env.resistance_moment = np.array([0.0, PAPER_RESISTIVE_MOMENT, 0.0])
@@ -69,12 +108,16 @@ class CableAnkleDevicePatientEnv(ParallelEnv):
         return self._act_spaces[agent]
 
     def reset(self, seed=None, options=None):
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"reset options must be a dict or None, got {type(options).__name__}")
+        opts = check_keywords(self.reset_options, options or {}, what="reset option",
+                              owner=f"{type(self).__name__}.reset()", n_actuators=3)
         self.agents = list(self.possible_agents)
-        # the patient's moment before its first action (options["patient_moment"], N m, frame A):
-        # in resistive mode the prescribed push, so the device starts in equilibrium with it
-        m0 = (options or {}).get("patient_moment", self.env.resistance_moment)
+        # the patient's moment before its first action: in resistive mode the prescribed push by
+        # default, so the device starts in equilibrium with it
+        m0 = self.env.resistance_moment if opts.patient_moment is None else opts.patient_moment
         self.env.extra_patient_moment = np.asarray(m0, float).copy()
-        obs, info = self.env.reset(seed=seed, options=options)
+        obs, info = self.env.reset(seed=seed)
         for agent in self.agents:
             self._act_spaces[agent].seed(None if seed is None else seed + (agent == "patient"))
         return {a: obs.copy() for a in self.agents}, {a: dict(info) for a in self.agents}

@@ -4,20 +4,31 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test
 
-from fo_envs.envs.ankle.env import CableAnkleRehabEnv, FlexionExercise
+from fo_envs.envs.ankle.env import CableAnkleRehabEnv, FlexionExercise, Patient
 from fo_envs.multiagent.ankle import CableAnkleDevicePatientEnv
 
 SHORT = FlexionExercise(t_move=1.0, t_hold=0.5)
 
 
+def _api_test(env, num_cycles):
+    """PettingZoo's ``parallel_api_test``. Its first call probes ``reset(options={"options": 1})``,
+    an option our reset refuses by design (test_reset_options_are_checked): that probe, and only
+    it, goes to a plain reset."""
+    reset = env.reset
+
+    def probed_reset(seed=None, options=None):
+        return reset(seed=seed, options=None if options == {"options": 1} else options)
+
+    env.reset = probed_reset
+    parallel_api_test(env, num_cycles=num_cycles)
+
+
 @pytest.mark.parametrize("mode", ["cooperative", "resistive"])
 def test_parallel_api(mode):
-    parallel_api_test(CableAnkleDevicePatientEnv(mode=mode, exercise=SHORT), num_cycles=200)
+    _api_test(CableAnkleDevicePatientEnv(mode=mode, exercise=SHORT), num_cycles=200)
 
 
 def test_zero_patient_and_device_equal_the_single_agent_env_without_patient():
-    from fo_envs.envs.ankle.env import Patient
-
     ma = CableAnkleDevicePatientEnv(mode="resistive", exercise=SHORT)
     sa = CableAnkleRehabEnv(mode="resistive", exercise=SHORT, patient=Patient())
     sa.resistance_moment = ma.env.resistance_moment.copy()
@@ -82,4 +93,60 @@ def test_benchmark_task_draws_the_exercise_and_plant_and_keeps_the_patient_agent
     assert par.env.exercise.t_move == cond["t_move"] and par.env.exercise.t_hold == SHORT.t_hold
     assert par.reset(seed=300_000_000)[1]["patient"]["conditions"] == cond
     assert par.env.patient(1.0, 0.0, -0.5).tolist() == [0.0, 0.0, 0.0]  # no drawn moment
-    parallel_api_test(par, num_cycles=100)
+    _api_test(par, num_cycles=100)
+
+
+# ---- keywords and reset options: the contract's declarations (issue 15) -----------------------------
+@pytest.mark.parametrize("kwargs, error, match", [
+    (dict(patient_scale=(0.2, float("nan"), 0.2)), ValueError, r"patient_scale must be finite and > 0"),
+    (dict(patient_scale=(0.2, 0.5)), ValueError, r"patient_scale must be 3 values .*got 2"),
+    (dict(patient_scale=0.0), ValueError, r"patient_scale must be finite and > 0"),
+    (dict(patient_scale="0.5"), TypeError, r"patient_scale must be a sequence of 3 values"),
+    (dict(patient_effort_weight=-1.0), ValueError, r"patient_effort_weight must be finite and >= 0"),
+    (dict(patient_effort_weight=True), TypeError, r"patient_effort_weight must be a real number"),
+    # the single-agent env's keywords, checked here by the same declarations
+    (dict(mode="assistive"), ValueError, r"mode.*valid: 'passive', 'resistive', 'cooperative'"),
+    (dict(kp=float("inf")), ValueError, r"kp must be finite and >= 0"),
+    (dict(residual_scale=(0.01, 0.01)), ValueError, r"residual_scale must be 4 values"),
+    (dict(patient="x"), TypeError, r"patient must be a Callable, or None, got 'x'"),
+    (dict(patient_scal=0.3), TypeError, r"CableAnkleDevicePatientEnv got an unknown keyword argument "
+                                        r"'patient_scal' \(did you mean 'patient_scale'\?\)"),
+    (dict(controler="pid"), TypeError, r"CableAnkleDevicePatientEnv got an unknown keyword argument "
+                                       r"'controler' \(did you mean 'controller'\?\)"),
+])
+def test_bad_keywords_are_refused_at_construction_naming_them(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        CableAnkleDevicePatientEnv(**kwargs)
+
+
+def test_keywords_are_declared_and_keyword_only():
+    import inspect
+
+    from fo_envs.multiagent.ankle import OWN_PARAMS
+
+    sig = inspect.signature(CableAnkleDevicePatientEnv)
+    assert all(p.kind is inspect.Parameter.KEYWORD_ONLY for p in sig.parameters.values())
+    assert set(sig.parameters) == {p.name for p in CableAnkleRehabEnv.params} | {p.name for p in OWN_PARAMS}
+    assert sig.parameters["mode"].default == "cooperative" and sig.parameters["patient"].default == Patient()
+    with pytest.raises(TypeError):
+        CableAnkleDevicePatientEnv("resistive")
+    env = CableAnkleDevicePatientEnv(patient_scale=0.3, exercise=SHORT)  # one value for x, y, z
+    assert env.patient_scale.tolist() == [0.3, 0.3, 0.3] and env.env.mode == "cooperative"
+
+
+@pytest.mark.parametrize("options, error, match", [
+    ({"patient_moment": [0.0, 0.5]}, ValueError, r"patient_moment must be 3 values .*got 2"),
+    ({"patient_moment": [0.0, float("nan"), 0.0]}, ValueError, r"patient_moment must be finite"),
+    ({"patient_moment": 0.5}, TypeError, r"patient_moment must be a sequence of 3 values"),
+    ({"patient_momnet": [0.0, 0.5, 0.0]}, TypeError,
+     r"CableAnkleDevicePatientEnv.reset\(\) got an unknown reset option 'patient_momnet' \(did you mean"),
+    ([0.0, 0.5, 0.0], ValueError, r"reset options must be a dict or None"),
+])
+def test_reset_options_are_checked(options, error, match):
+    env = CableAnkleDevicePatientEnv(mode="resistive", exercise=SHORT)
+    with pytest.raises(error, match=match):
+        env.reset(seed=0, options=options)
+    env.reset(seed=0, options={"patient_moment": (0.0, 0.3, 0.0)})
+    assert env.env.extra_patient_moment.tolist() == [0.0, 0.3, 0.0]
+    env.reset(seed=0)  # the default: the prescribed resistance
+    assert env.env.extra_patient_moment.tolist() == [0.0, 0.5, 0.0]

@@ -2,17 +2,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
-from gymnasium.utils import EzPickle
 
 from fo_envs.controllers.cable_pid import PAPER_GAINS, AdmittanceReference, CableLengthPID
-from fo_envs.core.controlled_env import ControlledEnv
+from fo_envs.core.contract import PER_ACTUATOR, ObsField, Param, ScenarioSetup
+from fo_envs.core.controlled_env import SHARED, ControlledEnv
 from fo_envs.core.metrics import EpisodeMetrics
 from fo_envs.core.trajectories import trapezoidal_velocity_profile
-from fo_envs.core.validation import check_choice, check_positive, check_time_steps
+from fo_envs.core.validation import check_positive
 from fo_envs.envs.ankle.model import (
     GEOMETRIES,
     ROM_DEG,
@@ -24,13 +25,15 @@ from fo_envs.envs.ankle.model import (
     rotation,
 )
 
-CONTROLLERS = ("pid",)
 MODES = ("passive", "resistive", "cooperative")
+#: the foot's angles, R = Rz(alpha) Ry(phi) Rx(theta) (Section 3.2)
+AXES = ("phi", "theta", "alpha")
 #: Section 5: the resistive case's external moment, 0.5 N m about y
 PAPER_RESISTIVE_MOMENT = 0.5
 SETTLING_BAND = np.radians(0.5)  # rad
 _DEG = np.pi / 180.0
-ROM_RAD = np.radians([ROM_DEG["phi"], ROM_DEG["theta"], ROM_DEG["alpha"]])  # rows: phi, theta, alpha
+#: the episode's length (s) for an ``exercise`` callable without a ``duration``
+DEFAULT_DURATION = 10.0
 
 # ``task="benchmark"``: the patients and exercises a deployed device meets (docs/ankle.md, "Benchmark task")
 #: exercise end angle phi (deg), uniform: plantarflexion within Table 1's 50 deg, with a margin
@@ -80,6 +83,19 @@ class FlexionExercise:
         return np.array([s, 0.0, 0.0]), np.array([v, 0.0, 0.0])
 
 
+#: what a ``Patient``'s fields allow (checked when one is made)
+_PATIENT_FIELDS = (
+    Param("moment", float, None, "", unit="N m", shape=3),
+    Param("intent_gain", float, None, "", unit="N m/rad"),
+    Param("intent_max", float, None, "", unit="N m", ge=0),
+    Param("tremor_amplitude", float, None, "", unit="N m"),
+    Param("tremor_hz", float, None, "", unit="Hz", ge=0),
+    Param("spasm_time", float, None, "", unit="s", optional=True),
+    Param("spasm_moment", float, None, "", unit="N m"),
+    Param("spasm_duration", float, None, "", unit="s", ge=0),
+)
+
+
 @dataclass(frozen=True)
 class Patient:
     """The patient's muscles: a moment on the foot (N m, frame A).
@@ -88,7 +104,8 @@ class Patient:
     a patient who tries to follow the exercise, M_y = intent_gain (phi_ex - phi), clipped to
     ``intent_max`` (the cooperative case). ``tremor_amplitude`` (N m) at ``tremor_hz`` about y,
     and a spasm of ``spasm_moment`` (N m about y) from ``spasm_time`` for ``spasm_duration`` s,
-    are optional disturbances."""
+    are optional disturbances. Every field must be finite (a ``ValueError`` or ``TypeError``
+    naming it otherwise)."""
 
     moment: tuple = (0.0, 0.0, 0.0)
     intent_gain: float = 0.0
@@ -98,6 +115,10 @@ class Patient:
     spasm_time: float | None = None
     spasm_moment: float = 0.0
     spasm_duration: float = 0.3
+
+    def __post_init__(self):
+        for p in _PATIENT_FIELDS:
+            p.check(getattr(self, p.name))
 
     def __call__(self, t: float, phi: float, phi_exercise: float) -> np.ndarray:
         m = np.array(self.moment, dtype=float)
@@ -120,8 +141,57 @@ def default_patient(mode: str) -> Patient:
     return Patient()
 
 
-class CableAnkleRehabEnv(ControlledEnv, EzPickle):
+def rom_radians(rom_deg: Mapping | None) -> np.ndarray:
+    """The range of motion (3, 2) in rad, rows phi, theta, alpha, from ``rom_deg`` (deg; None:
+    Tables 1-2's), each (lower < 0 < upper), or a ``ValueError``/``TypeError`` naming the entry."""
+    rom = dict(ROM_DEG if rom_deg is None else rom_deg)
+    if set(rom) != set(ROM_DEG):
+        raise ValueError(f"rom_deg must have the keys {sorted(ROM_DEG)}, got {sorted(rom)}")
+    for k, v in rom.items():
+        lo, hi = Param(f"rom_deg[{k!r}]", float, None, "", unit="deg", shape=2).check(v)
+        if not lo < 0 < hi:
+            raise ValueError(f"rom_deg[{k!r}] must be (lower < 0 < upper) in deg, got {v!r}")
+    return np.radians([rom["phi"], rom["theta"], rom["alpha"]])
+
+
+def _vector3(x) -> np.ndarray | None:
+    """``x`` as 3 finite floats, or None."""
+    try:
+        v = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    return v if v.shape == (3,) and np.all(np.isfinite(v)) else None
+
+
+class CableMeasurement(NamedTuple):
+    """What the device measures at a sample (SI units, frame A): the angles (phi, theta, alpha) and
+    their rates, the cable lengths (with ``sensor_noise_std``) and tensions, the model-based ankle
+    load |F_R| (eq. 5) and the patient moment sensed through the tensions (eq. 6, M_R = 0) in
+    frame A and on the angle axes."""
+
+    angles: np.ndarray
+    rates: np.ndarray
+    lengths: np.ndarray
+    tensions: np.ndarray
+    ankle_load: float
+    moment_frame_a: np.ndarray
+    moment: np.ndarray
+
+
+class SafetySample(NamedTuple):
+    """The true plant's safety quantities at a sample: MuJoCo's ankle reaction |F_R| (N), the largest
+    and smallest cable tension (N), and whether an angle is outside the range of motion."""
+
+    ankle_load: float
+    tension_max: float
+    tension_min: float
+    out_of_rom: bool
+
+
+class CableAnkleRehabEnv(ControlledEnv):
     """CABLEankle (S-4SPS, four cables) moving the foot about the ankle (Venkata Sai Prathyush et al. 2022).
+
+    ## Description
 
     The default episode is the paper's exercise: phi from 0 to -40 deg (plantarflexion) in
     8 s, held 2 s, in passive mode, Table 2's geometry with the foot points' lost minus signs
@@ -133,7 +203,9 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
     holding the exercise), ``"cooperative"`` (the device reads the patient's moment from the
     cable tensions, eq. 6, and moves its reference with an admittance in that direction).
 
-    ## Action space (Box(-1, 1, (4,)))
+    ## Action Space
+
+    ``Box(-1, 1, (4,), float32)``:
 
     | i | command | residual mode: added | direct mode |
     |---|---|---|---|
@@ -141,29 +213,23 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
 
     Commands are clipped to +/- ``command_limit`` (the motor speed limit times the pulley radius).
 
-    ## Observation space (Box(-inf, inf, (27,)), float32)
+    ## Observation Space
 
-    | i | name | meaning | scale |
-    |---|---|---|---|
-    | 0-2 | e_phi, e_theta, e_alpha | reference minus measured angle | / 1 deg |
-    | 3-5 | phi, theta, alpha | measured angles | / 0.5 rad |
-    | 6-8 | dphi, dtheta, dalpha | angle rates | / 0.5 rad/s |
-    | 9-12 | e_l1..e_l4 | desired minus measured cable length | / 1 mm |
-    | 13-16 | T_1..T_4 | cable tensions | / tension_limit |
-    | 17-20 | u_c1..u_c4 | the classical command | / command_scale |
-    | 21 | ankle_load | model-based |F_R| from the measured tensions (eq. 5) | / ankle_load_limit |
-    | 22-24 | m_phi, m_theta, m_alpha | patient moment sensed through the tensions (eq. 6) | / 0.5 N m |
-    | 25 | ref_phi | reference phi | / 0.5 rad |
-    | 26 | phase | t / duration | 1 |
+    ``Box(-inf, inf, (27,), float32)``, each entry divided by its scale (``obs_fields``):
 
-    ## Reward
+    [[OBSERVATION]]
+
+    ``measurement`` is what the device measured at the latest sample (a ``CableMeasurement``: the
+    lengths carry the sensor noise); ``reference()`` the device's reference then.
+
+    ## Rewards
 
     ``tracking = -|e_angles / 1 deg|^2 dt``; ``resistance = -((m_phi - M_res) / 0.5 N m)^2 dt`` in
     resistive mode (deliver the prescribed resistance M_res); ``effort = -effort_weight sum
     (tau_i / 0.5 N m)^2 dt`` (motor torques); ``ankle_load = -limit_penalty (|F_R| / limit - 1) dt``
     and ``tension = -limit_penalty (T_max / limit - 1) dt`` while over their limits;
     ``rom = -rom_penalty`` once, when an angle leaves the range of motion (the episode then
-    terminates if ``terminate_on_rom``).
+    terminates if ``terminate_on_rom``). They sum to the reward (``info["reward_terms"]``).
 
     ## Starting State
 
@@ -178,166 +244,188 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
     ``patient`` given by keyword is kept instead of these moments (the PettingZoo patient agent
     is the muscles). The device keeps planning with its model (1 kg foot, ``ankle_stiffness``,
     the prescribed resistance); the observation holds the reference and the measurements, not
-    these parameters. The episode then lasts t_move + t_hold.
+    these parameters. The episode then lasts t_move + t_hold. ``reset`` takes no options.
 
     ## Episode End
 
     Truncated at the exercise's end (t_move + t_hold); terminated when an angle leaves the range
-    of motion (``terminate_on_rom``) or the simulation diverges.
-
-    ## Arguments (beyond the ones above, docs/ankle.md)
-
-    ``task`` ("paper", "benchmark"), ``action_delay`` (control periods, 0), ``sensor_noise_std``
-    (m, 0: Gaussian noise on the measured cable lengths).
+    of motion (``terminate_on_rom``; ``rom_exit_time`` says when) or the simulation diverges.
 
     ## Cost (``info["cost"]``, ``info["cost_terms"]``)
 
     Per step, each 0 or 1: ``ankle_load`` (|F_R| > ``ankle_load_limit``), ``tension_limit``
     (a tension > ``tension_limit``, 90 N), ``slack`` (a cable at zero tension), ``rom`` (an angle
-    outside the range of motion).
+    outside the range of motion). ``safety`` holds the sample they are judged on.
+
+    ## Arguments
+
+    Keyword-only (``env.keywords`` holds them as checked; a bad one raises ``ValueError`` or
+    ``TypeError`` naming it at construction):
+
+    [[ARGUMENTS]]
 
     ## Version History
 
     * v0: initial version; task, action_delay and info['cost'] added (sensor_noise_std was
       there); the default (paper) episode is unchanged.
+    * v0: on the scenario contract (issue 15): keywords are keyword-only and all checked at
+      construction (a ``patient`` or ``exercise`` that is not callable, a ``Patient`` field that
+      is not finite, an ``exercise`` that does not return two 3-vectors or starts outside
+      ``rom_deg``, ``feedforward``/``terminate_on_rom`` that are not bools, scales of the wrong
+      length); ``reset`` refuses options. Every episode is bit-identical
+      (tests/envs/test_ankle_contract.py).
     """
 
-    def __init__(
-        self,
-        controller: str = "pid",
-        mode: str = "passive",
-        geometry: str = "corrected",
-        action_mode: str = "residual",
-        exercise: Callable | None = None,
-        patient: Patient | Callable | None = None,
-        ankle_stiffness: float = 0.0,
-        ankle_damping: float = 0.05,
-        kp: float = PAPER_GAINS[0],
-        ki: float = PAPER_GAINS[1],
-        kd: float = PAPER_GAINS[2],
-        tension_floor: float = 2.0,
-        admittance_damping: float = 2.0,
-        feedforward: bool = True,
-        ankle_load_limit: float = 30.0,
-        tension_limit: float = 90.0,
-        rom_deg: dict | None = None,
-        terminate_on_rom: bool = True,
-        control_dt: float = 0.01,
-        physics_dt: float = 5e-4,
-        residual_scale=0.005,
-        command_scale=0.05,
-        command_limit=0.1,
-        effort_weight: float = 0.01,
-        limit_penalty: float = 10.0,
-        rom_penalty: float = 100.0,
-        sensor_noise_std: float = 0.0,
-        render_mode: str | None = None,
-        task: str = "paper",
-        action_delay: int = 0,
-    ):
-        EzPickle.__init__(
-            self, controller=controller, mode=mode, geometry=geometry, action_mode=action_mode,
-            exercise=exercise, patient=patient, ankle_stiffness=ankle_stiffness,
-            ankle_damping=ankle_damping, kp=kp, ki=ki, kd=kd, tension_floor=tension_floor,
-            admittance_damping=admittance_damping, feedforward=feedforward, ankle_load_limit=ankle_load_limit,
-            tension_limit=tension_limit, rom_deg=rom_deg, terminate_on_rom=terminate_on_rom,
-            control_dt=control_dt, physics_dt=physics_dt, residual_scale=residual_scale,
-            command_scale=command_scale, command_limit=command_limit, effort_weight=effort_weight,
-            limit_penalty=limit_penalty, rom_penalty=rom_penalty, sensor_noise_std=sensor_noise_std,
-            render_mode=render_mode, task=task, action_delay=action_delay,
-        )
-        # first: the model and the controller divide by the time steps
-        check_time_steps(control_dt, physics_dt)
-        check_choice("controller", controller, CONTROLLERS)
-        check_choice("mode", mode, MODES)
-        check_choice("geometry", geometry, GEOMETRIES)
-        for name, v in (("ankle_stiffness", ankle_stiffness), ("ankle_damping", ankle_damping),
-                        ("tension_floor", tension_floor), ("effort_weight", effort_weight),
-                        ("limit_penalty", limit_penalty), ("rom_penalty", rom_penalty),
-                        ("sensor_noise_std", sensor_noise_std)):
-            if not np.isfinite(v) or v < 0:
-                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
-        for name, v in (("ankle_load_limit", ankle_load_limit), ("tension_limit", tension_limit)):
-            if not np.isfinite(v) or v <= 0:
-                raise ValueError(f"{name} must be finite and > 0, got {v!r}")
-        rom = dict(ROM_DEG if rom_deg is None else rom_deg)
-        if set(rom) != set(ROM_DEG):
-            raise ValueError(f"rom_deg must have the keys {sorted(ROM_DEG)}, got {sorted(rom)}")
-        for k, (lo, hi) in rom.items():
-            if not (np.isfinite(lo) and np.isfinite(hi) and lo < 0 < hi):
-                raise ValueError(f"rom_deg[{k!r}] must be (lower < 0 < upper) in deg, got {(lo, hi)!r}")
-        if task == "benchmark" and exercise is not None and not isinstance(exercise, FlexionExercise):
+    controllers = ("pid",)
+    default_controller = "pid"
+    command_names = ("ldot_1", "ldot_2", "ldot_3", "ldot_4")
+    obs_fields = (
+        *(ObsField(f"e_{a}", "rad", "1 deg", f"reference minus measured {a}") for a in AXES),
+        *(ObsField(a, "rad", "0.5 rad", f"measured {a} (R = Rz(alpha) Ry(phi) Rx(theta))") for a in AXES),
+        *(ObsField(f"d{a}", "rad/s", "0.5 rad/s", f"rate of {a}") for a in AXES),
+        *(ObsField(f"e_l{i}", "m", "1 mm", f"desired minus measured length of cable {i}")
+          for i in range(1, 5)),
+        *(ObsField(f"T_{i}", "N", "tension_limit", f"tension of cable {i}") for i in range(1, 5)),
+        *(ObsField(f"u_c{i}", "m/s", f"command_scale[{i - 1}]", f"the PID's velocity command of cable {i}")
+          for i in range(1, 5)),
+        ObsField("ankle_load", "N", "ankle_load_limit",
+                 "|F_R| from the measured tensions and the foot's weight (eq. 5)"),
+        *(ObsField(f"m_{a}", "N m", "0.5 N m",
+                   f"patient moment sensed through the tensions (eq. 6), {a} axis") for a in AXES),
+        ObsField("ref_phi", "rad", "0.5 rad", "the reference's phi"),
+        ObsField("phase", "1", "1", "t / duration"),
+    )
+    scenario_params = (
+        Param("mode", str, "passive", "`passive`: the relaxed foot; `resistive`: the patient pushes 0.5 N m "
+              "about y against the motion; `cooperative`: the device follows the sensed patient moment",
+              choices=MODES),
+        Param("geometry", str, "corrected", "Table 2's foot points with three lost minus signs restored "
+              "(`corrected`), or as printed", choices=GEOMETRIES),
+        Param("exercise", Callable, None, "t -> (angles, rates) of the reference (rad, rad/s), starting "
+              "inside the range of motion; its `duration` (s; else 10 s) is the episode's; None: "
+              "FlexionExercise(), 0 to -40 deg in 8 s, held 2 s", optional=True),
+        Param("patient", Callable, None, "(t, phi, phi_exercise) -> the muscles' moment on the foot (N m, "
+              "frame A), e.g. a Patient; None: the mode's (none; 0.5 N m about y; 5 N m/rad toward the "
+              "exercise)", optional=True),
+        Param("ankle_stiffness", float, 0.0, "the ankle's passive stiffness (in MuJoCo and in the device's "
+              "statics)", unit="N m/rad", ge=0),
+        Param("ankle_damping", float, 0.05, "the ankle's passive damping", unit="N m s/rad", ge=0),
+        Param("kp", float, PAPER_GAINS[0], "eq. (8)'s proportional gain (Table 2)", unit="1/s", ge=0),
+        Param("ki", float, PAPER_GAINS[1], "eq. (8)'s integral gain (Table 2)", unit="1/s^2", ge=0),
+        Param("kd", float, PAPER_GAINS[2], "eq. (8)'s derivative gain (Table 2's second 'Kp')", ge=0),
+        Param("tension_floor", float, 2.0, "the least tension of eq. (7)'s plan", unit="N", ge=0),
+        Param("admittance_damping", float, 2.0, "cooperative mode: b in q_ref_dot = M / b", unit="N m s/rad",
+              gt=0),
+        Param("feedforward", bool, True, "Figure 6's cable-velocity feed-forward; False: eq. (8) alone"),
+        Param("ankle_load_limit", float, 30.0, "|F_R| above it is penalized and costs", unit="N", gt=0),
+        Param("tension_limit", float, 90.0, "a tension above it is penalized and costs (Section 6)", unit="N",
+              gt=0),
+        Param("rom_deg", Mapping, None, "the range of motion, {'phi': (lower, upper), 'theta': ..., "
+              "'alpha': ...}, lower < 0 < upper; None: Tables 1-2's", unit="deg", optional=True),
+        Param("terminate_on_rom", bool, True, "end the episode when an angle leaves the range of motion"),
+        SHARED["control_dt"].replace(default=0.01, meaning="Ts, the PID's sampling period, one env step"),
+        SHARED["physics_dt"].replace(default=5e-4),
+        SHARED["residual_scale"].replace(default=0.005, unit="m/s",
+                                         meaning="cable velocity per unit of residual action"),
+        SHARED["command_scale"].replace(default=0.05, unit="m/s", meaning="cable velocity per unit of direct "
+                                        "action"),
+        Param("command_limit", float, 0.1, "cable-velocity saturation (10 rad/s of the motor at the 0.01 m "
+              "pulley radius)", unit="m/s", gt=0, shape=PER_ACTUATOR),
+        SHARED["effort_weight"].replace(default=0.01),
+        Param("limit_penalty", float, 10.0, "weight of the ankle-load and tension terms", ge=0),
+        Param("rom_penalty", float, 100.0, "the penalty when an angle leaves the range of motion", ge=0),
+        SHARED["sensor_noise_std"].replace(unit="m", meaning="Gaussian noise on the measured cable lengths "
+                                           "(from the env's np_random)"),
+    )
+
+    # ---- construction (ControlledEnv.__init__ calls these, in this order) ----------------------
+    def _scenario_check(self, kw) -> None:
+        rom = rom_radians(kw.rom_deg)
+        exercise = FlexionExercise() if kw.exercise is None else kw.exercise
+        if kw.task == "benchmark" and not isinstance(exercise, FlexionExercise):
             raise ValueError("task='benchmark' draws the flexion exercise's amplitude and move time: "
                              f"exercise must be None or a FlexionExercise, got {type(exercise).__name__}")
-        self.controller_name = controller
-        self.mode = mode
-        self.geometry_name = geometry
-        self.exercise = exercise if exercise is not None else FlexionExercise()
-        self.duration = check_positive("exercise duration", getattr(self.exercise, "duration", 10.0), "s")
-        self.patient = patient if patient is not None else default_patient(mode)
+        duration = check_positive("exercise duration", getattr(exercise, "duration", DEFAULT_DURATION), "s")
+        if round(duration / kw.control_dt) < 1:
+            raise ValueError(f"the exercise ({duration} s) must last at least one control period "
+                             f"(control_dt = {kw.control_dt} s)")
+        out = exercise(0.0)
+        try:
+            q0, qd0 = (_vector3(v) for v in out)
+        except (TypeError, ValueError):  # not two items
+            q0 = qd0 = None
+        if q0 is None or qd0 is None:
+            raise ValueError(f"exercise(t) must return (angles, rates), two 3-vectors of finite values "
+                             f"(rad, rad/s); exercise(0) gave {out!r}")
+        if np.any(q0 < rom[:, 0]) or np.any(q0 > rom[:, 1]):
+            raise ValueError(f"the exercise starts at {np.degrees(q0).tolist()} deg (phi, theta, alpha), "
+                             f"outside rom_deg ({np.degrees(rom).tolist()} deg)")
+        if kw.patient is not None and _vector3(m := kw.patient(0.0, q0[0], q0[0])) is None:
+            raise ValueError(f"patient(t, phi, phi_exercise) must return a moment of 3 finite values "
+                             f"(N m); at the start it gave {m!r}")
+
+    def _scenario_build(self, kw) -> ScenarioSetup:
+        self.mode, self.geometry_name = kw.mode, kw.geometry
         # the keywords' case, restored on every reset (the benchmark task replaces it per episode)
-        self._exercise_default, self._patient_default = self.exercise, self.patient
-        self._patient_given = patient is not None  # then the benchmark keeps it (e.g. the PettingZoo muscles)
-        self._duration_default = self.duration
-        self.rom = np.radians([rom["phi"], rom["theta"], rom["alpha"]])  # (3, 2): rows phi, theta, alpha
-        self.device = DeviceParams(ankle_stiffness=ankle_stiffness, ankle_damping=ankle_damping,
-                                   physics_dt=physics_dt)
-        self.ankle = CableAnkle(AnkleGeometry.named(geometry), self.device)
+        self._exercise_default = FlexionExercise() if kw.exercise is None else kw.exercise
+        self._patient_default = default_patient(kw.mode) if kw.patient is None else kw.patient
+        self._patient_given = kw.patient is not None  # the benchmark keeps it (e.g. the PettingZoo muscles)
+        self.exercise, self.patient = self._exercise_default, self._patient_default
+        self.duration = float(getattr(self.exercise, "duration", DEFAULT_DURATION))
+        self.rom = rom_radians(kw.rom_deg)  # (3, 2): rows phi, theta, alpha
+        self.device = DeviceParams(ankle_stiffness=kw.ankle_stiffness, ankle_damping=kw.ankle_damping,
+                                   physics_dt=kw.physics_dt)
+        self.ankle = CableAnkle(AnkleGeometry.named(kw.geometry), self.device)
         self.geometry = self.ankle.geometry
-        self.mj_model, self.mj_data = self.ankle.model, self.ankle.data
-        self.pid = CableLengthPID(control_dt, kp=kp, ki=ki, kd=kd)
-        self.admittance = AdmittanceReference(control_dt, damping=admittance_damping,
+        self.pid = CableLengthPID(kw.control_dt, kp=kw.kp, ki=kw.ki, kd=kw.kd)
+        self.admittance = AdmittanceReference(kw.control_dt, damping=kw.admittance_damping,
                                               lower=tuple(self.rom[:, 0]), upper=tuple(self.rom[:, 1]))
-        self.tension_floor = float(tension_floor)
-        self.feedforward = bool(feedforward)
-        self.ankle_load_limit, self.tension_limit = float(ankle_load_limit), float(tension_limit)
-        self.terminate_on_rom = bool(terminate_on_rom)
-        self.effort_weight, self.limit_penalty = float(effort_weight), float(limit_penalty)
-        self.rom_penalty, self.sensor_noise_std = float(rom_penalty), float(sensor_noise_std)
+        self.tension_floor, self.feedforward = kw.tension_floor, kw.feedforward
+        self.ankle_load_limit, self.tension_limit = kw.ankle_load_limit, kw.tension_limit
+        self.terminate_on_rom = kw.terminate_on_rom
+        self.limit_penalty, self.rom_penalty = kw.limit_penalty, kw.rom_penalty
         #: the moment the device plans its tensions for: the prescribed resistance in resistive mode
         self.resistance_moment = (np.array(getattr(self.patient, "moment", np.zeros(3)), float)
-                                  if mode == "resistive" else np.zeros(3))
-        obs_names = ("e_phi", "e_theta", "e_alpha", "phi", "theta", "alpha", "dphi", "dtheta",
-                     "dalpha", "e_l1", "e_l2", "e_l3", "e_l4", "T_1", "T_2", "T_3", "T_4", "u_c1",
-                     "u_c2", "u_c3", "u_c4", "ankle_load", "m_phi", "m_theta", "m_alpha", "ref_phi",
-                     "phase")
+                                  if kw.mode == "resistive" else np.zeros(3))
+        #: a moment added to the patient's (N m, frame A), set by an outside agent (the PettingZoo patient)
         self.extra_patient_moment = np.zeros(3)
-        self._setup(
-            control_dt=control_dt, physics_dt=physics_dt, n_steps=int(round(self.duration / control_dt)),
-            action_mode=action_mode, command_names=("ldot_1", "ldot_2", "ldot_3", "ldot_4"),
-            residual_scale=residual_scale, command_scale=command_scale, command_limit=command_limit,
-            obs_names=obs_names, render_mode=render_mode, task=task, action_delay=action_delay,
-        )
-        self._n_steps_default = self.n_steps
-        m = self.mj_model
+        #: what the device measured at the latest sample (``CableMeasurement``; None before reset)
+        self.measurement: CableMeasurement | None = None
+        #: the true plant's safety quantities at the latest sample (``SafetySample``), which the reward,
+        #: the cost and the info judge; computed once per sample, with the measurement
+        self.safety: SafetySample | None = None
+        #: when an angle first left the range of motion in this episode (s), or None
+        self.rom_exit_time: float | None = None
+        self._samples: list[np.ndarray] = []
+        m = self.ankle.model
         self._ankle_joint = m.joint("ankle").id
         foot = self.ankle.foot_body
         self._plant_default = (float(m.body_mass[foot]), m.body_inertia[foot].copy(),
                                float(m.jnt_stiffness[self._ankle_joint]))
-        self._obs_scale = np.concatenate([
-            np.full(3, _DEG), np.full(3, 0.5), np.full(3, 0.5), np.full(4, 1e-3),
-            np.full(4, self.tension_limit), self.command_scale, [self.ankle_load_limit],
-            np.full(3, 0.5), [0.5, 1.0]])
-        self._reset_buffers()
+        cs = np.broadcast_to(np.asarray(kw.command_scale, dtype=float), (len(self.command_names),))
+        return ScenarioSetup(
+            model=m, data=self.ankle.data, n_steps=int(round(self.duration / kw.control_dt)),
+            residual_scale=kw.residual_scale, command_scale=kw.command_scale, command_limit=kw.command_limit,
+            obs_scales={"1 deg": _DEG, "0.5 rad": 0.5, "0.5 rad/s": 0.5, "1 mm": 1e-3,
+                        "tension_limit": self.tension_limit, "ankle_load_limit": self.ankle_load_limit,
+                        "0.5 N m": 0.5, "1": 1.0, **{f"command_scale[{i}]": c for i, c in enumerate(cs)}},
+        )
 
     # ---- references and the patient ------------------------------------------------------------
-    def _reset_buffers(self) -> None:
-        self.metrics = EpisodeMetrics(self.control_dt, ("phi", "theta", "alpha"),
-                                      ("tau_1", "tau_2", "tau_3", "tau_4"))
-        self._samples: list[np.ndarray] = []
-        self._q_ref = np.zeros(3)
-        self._q_ref_dot = np.zeros(3)
-        self._l_des = np.zeros(4)
-        self._t_plan_prev: np.ndarray | None = None
-        self._meas = {"angles": np.zeros(3), "rates": np.zeros(3), "lengths": np.zeros(4),
-                      "tensions": np.zeros(4), "load": 0.0, "m_sensed_a": np.zeros(3),
-                      "m_sensed": np.zeros(3)}
-        self._rom_hit = False
-        self._m_plan = np.zeros(3)
-
     def exercise_reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         q, qd = self.exercise(t)
         return np.asarray(q, float), np.asarray(qd, float)
+
+    def reference(self) -> np.ndarray:
+        """The device's reference (phi, theta, alpha) at the latest sample (rad): the exercise's, or
+        in cooperative mode the admittance's (Section 4)."""
+        if self.mode == "cooperative":
+            return self.admittance.q.copy()
+        return self.exercise_reference(self.time)[0]
+
+    def desired_cable_lengths(self) -> np.ndarray:
+        """The cable lengths of the reference pose (m), inverse kinematics (eq. 2): the PID's setpoint."""
+        return self.geometry.cable_lengths(rotation(*self.reference()))
 
     def patient_moment(self, t: float) -> np.ndarray:
         """The patient's moment (N m, frame A): the ``patient`` profile plus
@@ -393,16 +481,13 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
         m.body_mass[self.ankle.foot_body] = mass
         m.body_inertia[self.ankle.foot_body] = inertia0 * (mass / mass0)
         m.jnt_stiffness[self._ankle_joint] = k
-        if not c:
-            self.exercise, self.patient = self._exercise_default, self._patient_default
-            self.duration, self.n_steps = self._duration_default, self._n_steps_default
-            return mass, k
-        ex = self._exercise_default
-        self.exercise = FlexionExercise(c["amplitude_deg"], c["t_move"], ex.t_hold, ex.alpha)
-        self.duration = self.exercise.duration
+        self.exercise, self.patient = self._exercise_default, self._patient_default
+        if c:
+            ex = self._exercise_default
+            self.exercise = FlexionExercise(c["amplitude_deg"], c["t_move"], ex.t_hold, ex.alpha)
+        self.duration = float(getattr(self.exercise, "duration", DEFAULT_DURATION))
         self.n_steps = int(round(self.duration / self.control_dt))
-        if self._patient_given:
-            self.patient = self._patient_default
+        if not c or self._patient_given:
             return mass, k
         tremor = dict(tremor_amplitude=c["tremor_amplitude"], tremor_hz=c["tremor_hz"])
         if self.mode == "passive":
@@ -413,9 +498,16 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
             self.patient = Patient(intent_gain=c["intent_gain"], **tremor)
         return mass, k
 
-    def _scenario_reset(self, options: dict) -> None:
+    def _scenario_reset(self, options) -> None:
         mass, stiffness = self._apply_task()
-        self._reset_buffers()
+        self.metrics = EpisodeMetrics(self.control_dt, ("phi", "theta", "alpha"),
+                                      ("tau_1", "tau_2", "tau_3", "tau_4"))
+        self._samples = []
+        self.rom_exit_time = None
+        # the device's memory (read and written by the classical command only): the planned tensions
+        # of the previous sample and, in cooperative mode, the low-passed sensed moment
+        self._t_plan_prev: np.ndarray | None = None
+        self._m_plan = np.zeros(3)
         self.pid.reset()
         q0, _ = self.exercise_reference(0.0)
         self.admittance.reset(q0)
@@ -431,7 +523,7 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
         self.ankle.set_pose(q0, self.ankle.winch_lengths_for(q0, plan["tensions"]))
         self.ankle.set_patient_moment(m0)
 
-    def _measure(self) -> dict:
+    def _measure(self) -> CableMeasurement:
         q = self.ankle.angles()
         lengths = self.ankle.cable_lengths()
         if self.sensor_noise_std > 0:
@@ -443,26 +535,35 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
         f_w, m_model = self.ankle.external_wrench(q, np.zeros(3))
         m_a = qt @ tensions - m_model
         e = rate_matrix(q)
-        return {"angles": q, "rates": np.linalg.solve(e, self.ankle.angular_velocity()), "lengths": lengths,
-                "tensions": tensions, "load": float(np.linalg.norm(pt @ tensions - f_w)),
-                "m_sensed_a": m_a, "m_sensed": e.T @ m_a}
+        return CableMeasurement(angles=q, rates=np.linalg.solve(e, self.ankle.angular_velocity()),
+                                lengths=lengths, tensions=tensions,
+                                ankle_load=float(np.linalg.norm(pt @ tensions - f_w)),
+                                moment_frame_a=m_a, moment=e.T @ m_a)
+
+    def _safety_sample(self) -> SafetySample:
+        q, tensions = self.ankle.angles(), self.ankle.tensions()
+        return SafetySample(ankle_load=float(np.linalg.norm(self.ankle.ankle_reaction())),
+                            tension_max=float(tensions.max()), tension_min=float(tensions.min()),
+                            out_of_rom=bool(np.any(q < self.rom[:, 0]) or np.any(q > self.rom[:, 1])))
 
     def _scenario_classical_command(self) -> np.ndarray:
         t, dt = self.time, self.control_dt
-        self._meas = meas = self._measure()
+        self.measurement = meas = self._measure()
+        self.safety = self._safety_sample()
+        if self.safety.out_of_rom and self.rom_exit_time is None:
+            self.rom_exit_time = t
         if self.mode == "cooperative":  # Section 4: the patient's moment is an intention to move
-            q_ref, q_ref_dot = self.admittance.update(meas["m_sensed"])
+            q_ref, q_ref_dot = self.admittance.update(meas.moment)
             q_next = q_ref + q_ref_dot * dt
             # plan the tensions for the sensed moment, low-passed (0.05 s) so that the plan does not
             # feed back on the tensions it is sensed from
             w = dt / (0.05 + dt)
-            self._m_plan = (1 - w) * self._m_plan + w * meas["m_sensed_a"]
+            self._m_plan = (1 - w) * self._m_plan + w * meas.moment_frame_a
             m_plan = self._m_plan
         else:
-            q_ref, q_ref_dot = self.exercise_reference(t)
+            q_ref = self.exercise_reference(t)[0]
             q_next = self.exercise_reference(t + dt)[0]
             m_plan = self.resistance_moment
-        self._q_ref, self._q_ref_dot = q_ref, q_ref_dot
         # Figure 6: inverse kinematics (eq. 2) gives the desired lengths; the cable-velocity block
         # is taken over the control period, (l(q_ref(t + dt)) - l(q_ref(t))) / dt, which the
         # zero-order hold integrates exactly (the instantaneous dl/dt = Q omega leaves a drift
@@ -475,67 +576,53 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
         t_next = self.planned_statics(q_next, m_plan)["tensions"]
         stretch = (t_next - self._t_plan_prev) / self.device.cable_stiffness
         self._t_plan_prev = t_next
-        self._l_des = l_des
         if not self.feedforward:  # eq. (8) alone: the PID's output is the whole cable velocity
-            return self.pid.command(l_des, meas["lengths"])
-        return self.pid.command(l_des, meas["lengths"], (l_next - l_des - stretch) / dt)
-
-    def _step_patient(self) -> None:
-        self.ankle.set_patient_moment(self.patient_moment(self.time))
+            return self.pid.command(l_des, meas.lengths)
+        return self.pid.command(l_des, meas.lengths, (l_next - l_des - stretch) / dt)
 
     def step(self, action):
         self._require_reset()
-        self._step_patient()  # the patient's moment at t_k, held over the control period
+        self.ankle.set_patient_moment(self.patient_moment(self.time))  # at t_k, held over the period
         return super().step(action)
 
-    def _scenario_observation(self) -> np.ndarray:
-        meas = self._meas
-        raw = np.concatenate([
-            self._q_ref - meas["angles"], meas["angles"], meas["rates"], self._l_des - meas["lengths"],
-            meas["tensions"], self.classical_command, [meas["load"]], meas["m_sensed"],
-            [self._q_ref[0], self.time / self.duration]])
-        return (raw / self._obs_scale).astype(np.float32)
+    def _scenario_obs_values(self) -> dict[str, float]:
+        m, q_ref = self.measurement, self.reference()
+        values = [*(q_ref - m.angles), *m.angles, *m.rates, *(self.desired_cable_lengths() - m.lengths),
+                  *m.tensions, *self.classical_command, m.ankle_load, *m.moment, q_ref[0],
+                  self.time / self.duration]
+        return dict(zip(self.obs_names, values, strict=True))
 
     def _scenario_record(self, command: np.ndarray, t: float) -> None:
         a = self.ankle
-        q = a.angles()
+        q, q_ref = a.angles(), self.reference()
         tensions = a.tensions()
         load = float(np.linalg.norm(a.ankle_reaction()))
         m_pat = a.data.xfrc_applied[a.foot_body, 3:].copy()
-        ideal = self.planned_statics(self._q_ref, m_pat)
-        self.metrics.add(t, self._q_ref - q, a.motor_torques(tensions))
+        ideal = self.planned_statics(q_ref, m_pat)
+        self.metrics.add(t, q_ref - q, a.motor_torques(tensions))
         self._samples.append(np.concatenate([
-            [t], q, self._q_ref, tensions, ideal["tensions"], [load, ideal["ankle_load"]],
-            a.cable_lengths(), self._l_des, m_pat, command]))
-
-    def _over_limits(self) -> tuple[float, float]:
-        load = float(np.linalg.norm(self.ankle.ankle_reaction()))
-        return load, float(self.ankle.tensions().max())
+            [t], q, q_ref, tensions, ideal["tensions"], [load, ideal["ankle_load"]],
+            a.cable_lengths(), self.desired_cable_lengths(), m_pat, command]))
 
     def _scenario_reward_terms(self, command: np.ndarray) -> dict[str, float]:
-        dt = self.control_dt
-        q = self.ankle.angles()
-        e = (self._q_ref - q) / _DEG
-        load, tmax = self._over_limits()
+        dt, s = self.control_dt, self.safety
+        e = (self.reference() - self.ankle.angles()) / _DEG
         tau = self.ankle.motor_torques()
         terms = {
             "tracking": -float(e @ e) * dt,
             "effort": -self.effort_weight * float(np.sum((tau / 0.5) ** 2)) * dt,
-            "ankle_load": (-self.limit_penalty * (load / self.ankle_load_limit - 1.0) * dt
-                           if load > self.ankle_load_limit else 0.0),
-            "tension": (-self.limit_penalty * (tmax / self.tension_limit - 1.0) * dt
-                        if tmax > self.tension_limit else 0.0),
+            "ankle_load": (-self.limit_penalty * (s.ankle_load / self.ankle_load_limit - 1.0) * dt
+                           if s.ankle_load > self.ankle_load_limit else 0.0),
+            "tension": (-self.limit_penalty * (s.tension_max / self.tension_limit - 1.0) * dt
+                        if s.tension_max > self.tension_limit else 0.0),
         }
-        if self.mode == "resistive":
-            m_sensed = self._meas["m_sensed"][0]  # measured at this instant by the classical command
-            terms["resistance"] = -((m_sensed - self.resistance_moment[1]) / 0.5) ** 2 * dt
-        out_of_rom = bool(np.any(q < self.rom[:, 0]) or np.any(q > self.rom[:, 1]))
-        terms["rom"] = -self.rom_penalty if out_of_rom and not self._rom_hit else 0.0
-        self._rom_hit = self._rom_hit or out_of_rom
+        if self.mode == "resistive":  # the moment sensed at this instant by the classical command
+            terms["resistance"] = -((self.measurement.moment[0] - self.resistance_moment[1]) / 0.5) ** 2 * dt
+        terms["rom"] = -self.rom_penalty if self.rom_exit_time == self.time else 0.0  # once, on leaving
         return terms
 
     def _scenario_terminated(self) -> bool:
-        return self.terminate_on_rom and self._rom_hit
+        return self.terminate_on_rom and self.rom_exit_time is not None
 
     def _scenario_cost_terms(self, command: np.ndarray) -> dict[str, float]:
         """Per step, 1 if violated: ``ankle_load`` (|F_R| over ``ankle_load_limit``, 30 N by default;
@@ -543,17 +630,15 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
         Section 6's 90 N for the servo motors), ``slack`` (a cable at zero tension: the cables must
         stay taut, assumption (i) of Section 3.2) and ``rom`` (an angle outside the range of motion,
         Tables 1-2)."""
-        load, tmax = self._over_limits()
-        q = self.ankle.angles()
-        return {"ankle_load": float(load > self.ankle_load_limit),
-                "tension_limit": float(tmax > self.tension_limit),
-                "slack": float(self.ankle.tensions().min() <= 0.0),
-                "rom": float(np.any(q < self.rom[:, 0]) or np.any(q > self.rom[:, 1]))}
+        s = self.safety
+        return {"ankle_load": float(s.ankle_load > self.ankle_load_limit),
+                "tension_limit": float(s.tension_max > self.tension_limit),
+                "slack": float(s.tension_min <= 0.0),
+                "rom": float(s.out_of_rom)}
 
     def _scenario_info(self) -> dict:
-        load, tmax = self._over_limits()
-        return {"ankle_load": load, "tension_max": tmax, "rom_violation": self._rom_hit,
-                "tensions": self.ankle.tensions()}
+        return {"ankle_load": self.safety.ankle_load, "tension_max": self.safety.tension_max,
+                "rom_violation": self.rom_exit_time is not None, "tensions": self.ankle.tensions()}
 
     def samples(self) -> dict[str, np.ndarray]:
         """The episode's samples as arrays (SI units): t, angles, reference, tensions, ideal
@@ -589,7 +674,7 @@ class CableAnkleRehabEnv(ControlledEnv, EzPickle):
             exercise_error_max=float(max((np.abs(self.exercise_reference(t)[0] - q).max()
                                           for t, q in zip(s["t"], s["angles"], strict=True)),
                                          default=0.0)),
-            rom_violation=bool(self._rom_hit),
+            rom_violation=self.rom_exit_time is not None,
         )
         return out
 

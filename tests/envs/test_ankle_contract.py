@@ -203,6 +203,115 @@ def test_episode_is_bit_identical_to_before_the_contract(key):
     assert case_hash(key) == BEFORE[key]
 
 
+def test_docs_page_tables_are_the_declarations():
+    from pathlib import Path
+
+    from fo_envs.core.contract import arguments_table, observation_table
+    from fo_envs.multiagent.ankle import OWN_PARAMS
+
+    page = (Path(__file__).resolve().parents[2] / "docs" / "ankle.md").read_text()
+    # regenerate: fo_envs.core.contract.arguments_table(CableAnkleRehabEnv.params), observation_table(...)
+    assert observation_table(CableAnkleRehabEnv.obs_fields) in page
+    assert arguments_table(CableAnkleRehabEnv.params) in page
+    assert arguments_table(OWN_PARAMS) in page
+    assert arguments_table(CableAnkleDevicePatientEnv.reset_options) in page
+
+
+def test_no_hook_passes_a_hidden_attribute_to_another():
+    """A private attribute an episode hook assigns is read by no other hook (``_meas`` and ``_l_des``
+    went from the classical command to the observation and the reward, ``_rom_hit`` from the reward to
+    the termination, the info and the metrics); the reset hook only initializes the device's memory."""
+    import inspect
+    import re
+
+    hooks = {n: inspect.getsource(f) for n, f in vars(CableAnkleRehabEnv).items()
+             if n.startswith("_scenario_") and n not in ("_scenario_check", "_scenario_build")}
+    assigned = {n: set(re.findall(r"self\.(_\w+)(?:\s*:[^=\n]+)?\s*=(?!=)", src)) for n, src in hooks.items()}
+    for writer, names in assigned.items():
+        if writer == "_scenario_reset":
+            continue
+        for reader, src in hooks.items():
+            if reader != writer:
+                read = set(re.findall(r"self\.(_\w+)", src)) - assigned[reader]
+                assert not names & read, (writer, reader, names & read)
+
+
+def test_the_measurement_is_what_the_device_saw_and_the_safety_what_the_plant_did():
+    env = CableAnkleRehabEnv(exercise=SHORT, sensor_noise_std=1e-4, mode="resistive")
+    obs, _ = env.reset(seed=0)
+    for _ in range(5):
+        obs, r, term, trunc, info = env.step(np.zeros(4))
+    m, s = env.measurement, env.safety
+    assert not np.array_equal(m.lengths, env.ankle.cable_lengths())  # the noisy lengths, as observed
+    np.testing.assert_allclose(obs[9:13], (env.desired_cable_lengths() - m.lengths) / 1e-3, rtol=1e-6)
+    assert s.ankle_load == info["ankle_load"] == float(np.linalg.norm(env.ankle.ankle_reaction()))
+    assert s.tension_max == env.ankle.tensions().max() and not s.out_of_rom and env.rom_exit_time is None
+    np.testing.assert_array_equal(env.reference(), env.exercise_reference(env.time)[0])
+
+
+def test_rom_exit_time_is_the_step_the_foot_left_and_is_penalized_once():
+    rom = {"phi": (-20.0, 20.0), "theta": (-12.0, 12.0), "alpha": (-10.0, 10.0)}
+    env = CableAnkleRehabEnv(exercise=FlexionExercise(t_move=2.0, t_hold=0.5), rom_deg=rom,
+                             terminate_on_rom=False)
+    env.reset(seed=0)
+    penalties = []
+    while True:
+        _, _, term, trunc, info = env.step(np.zeros(4))
+        penalties.append(info["reward_terms"]["rom"])
+        if env.rom_exit_time is None:
+            assert not info["rom_violation"] and info["cost_terms"]["rom"] == 0.0
+        if term or trunc:
+            break
+    k = round(env.rom_exit_time / env.control_dt)
+    assert np.degrees(env.samples()["angles"][k - 1, 0]) >= -20.0  # inside at the sample before
+    assert penalties[k - 1] == -env.rom_penalty and sum(penalties) == -env.rom_penalty
+    assert info["rom_violation"] and info["metrics"]["rom_violation"] and not term
+
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    (dict(patient="x"), TypeError, r"patient must be a Callable, or None, got 'x' \(str\)"),
+    (dict(exercise=3.0), TypeError, r"exercise must be a Callable, or None, got 3.0"),
+    (dict(patient=lambda t, phi, phi_ex: np.zeros(2)), ValueError, r"patient\(t, phi, phi_exercise\) must "
+                                                                    r"return a moment of 3 finite values"),
+    (dict(exercise=lambda t: np.zeros(3)), ValueError, r"exercise\(t\) must return \(angles, rates\)"),
+    (dict(exercise=lambda t: (np.full(3, np.nan), np.zeros(3))), ValueError, r"exercise\(t\) must return"),
+    (dict(exercise=lambda t: (np.radians([-60.0, 0, 0]), np.zeros(3))), ValueError,
+     r"the exercise starts at \(phi, theta, alpha\) = \[-60.0, 0.0, 0.0\] deg, outside rom_deg"),
+    (dict(exercise=FlexionExercise(t_move=0.002, t_hold=0.002)), ValueError, r"at least one control period"),
+    (dict(rom_deg={"phi": (-50, 20), "theta": (-12, 12)}), ValueError, r"rom_deg must have the keys"),
+    (dict(rom_deg={"phi": (-50, "20"), "theta": (-12, 12), "alpha": (-10, 10)}), TypeError,
+     r"rom_deg\['phi'\] must be a real number"),
+    (dict(rom_deg={"phi": (-50, 20, 30), "theta": (-12, 12), "alpha": (-10, 10)}), ValueError,
+     r"rom_deg\['phi'\] must be 2 values"),
+    (dict(rom_deg=[(-50, 20)] * 3), TypeError, r"rom_deg must be a Mapping, or None"),
+    (dict(feedforward=0), TypeError, r"feedforward must be True or False"),
+    (dict(terminate_on_rom="no"), TypeError, r"terminate_on_rom must be True or False"),
+    (dict(command_limit=(0.1, 0.1)), ValueError, r"command_limit must be 4 values"),
+    (dict(controller="pd"), ValueError, r"controller.*valid: 'pid'"),
+])
+def test_bad_keywords_are_refused_at_construction(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        CableAnkleRehabEnv(**kwargs)
+
+
+@pytest.mark.parametrize("field, value, error", [
+    ("moment", (0.0, 0.5), ValueError), ("moment", "abc", TypeError),
+    ("intent_gain", float("nan"), ValueError),
+    ("intent_max", -0.1, ValueError), ("tremor_hz", "5", TypeError), ("spasm_time", float("inf"), ValueError),
+    ("spasm_duration", -1.0, ValueError),
+])
+def test_patient_fields_are_checked_when_made(field, value, error):
+    with pytest.raises(error, match=rf"{field} must be"):
+        Patient(**{field: value})
+
+
+def test_keyword_only_and_reset_takes_no_options():
+    with pytest.raises(TypeError):
+        CableAnkleRehabEnv("pid")
+    with pytest.raises(TypeError, match=r"unknown reset option 'patient_moment'; valid: none"):
+        CableAnkleRehabEnv(exercise=SHORT).reset(seed=0, options={"patient_moment": [0, 0.5, 0]})
+
+
 if __name__ == "__main__":  # record: python tests/envs/test_ankle_contract.py (prints BEFORE's entries)
     for key in [*CASES, *PARALLEL_CASES]:
         print(f"    {key!r}: {case_hash(key)!r},", flush=True)

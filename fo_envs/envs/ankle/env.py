@@ -358,8 +358,9 @@ class CableAnkleRehabEnv(ControlledEnv):
             raise ValueError(f"exercise(t) must return (angles, rates), two 3-vectors of finite values "
                              f"(rad, rad/s); exercise(0) gave {out!r}")
         if np.any(q0 < rom[:, 0]) or np.any(q0 > rom[:, 1]):
-            raise ValueError(f"the exercise starts at {np.degrees(q0).tolist()} deg (phi, theta, alpha), "
-                             f"outside rom_deg ({np.degrees(rom).tolist()} deg)")
+            start = np.round(np.degrees(q0), 3).tolist()
+            raise ValueError(f"the exercise starts at (phi, theta, alpha) = {start} deg, outside rom_deg "
+                             f"{dict(ROM_DEG if kw.rom_deg is None else kw.rom_deg)}")
         if kw.patient is not None and _vector3(m := kw.patient(0.0, q0[0], q0[0])) is None:
             raise ValueError(f"patient(t, phi, phi_exercise) must return a moment of 3 finite values "
                              f"(N m); at the start it gave {m!r}")

@@ -58,8 +58,6 @@ ENVS: dict[str, EnvSpec] = {
             env_id="fo_envs/PuuContact-v0",
             entry_point="fo_envs.envs.puu.env:PuuContactEnv",
             max_episode_steps=1400,  # case A: 2 (t_ramp + t_stop) = 7 s at Ts = 5 ms
-            listed_controllers=("kd", "kdhd", "kdhdc"),
-            listed_default_controller="kdhd",
             paper="3puu-kdhd-impedance-control (Bruzzone, Fanghella & Basso 2022)",
             scenario="puu",
         ),

@@ -52,6 +52,9 @@ class Param:
     ne: float | None = None
     shape: int | str | None = None
     optional: bool = False
+    #: with ``shape`` n: one value is also accepted, the same on each of the n (e.g. an isotropic
+    #: stiffness); the env broadcasts it
+    broadcast: bool = False
 
     def replace(self, **changes) -> Param:
         """This parameter with some fields changed (a scenario's default for a shared keyword)."""
@@ -72,7 +75,7 @@ class Param:
         if self.shape == PER_ACTUATOR:
             text += ", one value or one per actuator"
         elif self.shape is not None:
-            text += f", {self.shape} values"
+            text += f", one value or {self.shape} values" if self.broadcast else f", {self.shape} values"
         return text + (", or None" if self.optional else "")
 
     def type_name(self) -> str:
@@ -80,7 +83,7 @@ class Param:
         if self.shape == PER_ACTUATOR:
             base = f"{base} | tuple[{base}, ...]"
         elif self.shape is not None:
-            base = f"tuple[{', '.join([base] * self.shape)}]"
+            base = (f"{base} | " if self.broadcast else "") + f"tuple[{', '.join([base] * self.shape)}]"
         return base + (" | None" if self.optional else "")
 
     # ---- the check --------------------------------------------------------------------
@@ -93,7 +96,8 @@ class Param:
         if self.shape is None:
             return self._check_one(value, value)
         n = n_actuators if self.shape == PER_ACTUATOR else self.shape
-        if self.shape == PER_ACTUATOR and np.ndim(value) == 0 and not isinstance(value, str):
+        if ((self.shape == PER_ACTUATOR or self.broadcast) and np.ndim(value) == 0
+                and not isinstance(value, str)):
             return self._check_one(value, value)
         if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__"):
             raise TypeError(self._message(value, f"a sequence of {n} values"))

@@ -57,7 +57,7 @@ def bad_values(p: Param, n_actuators: int):
         n = n_actuators if p.shape == PER_ACTUATOR else p.shape
         ok = p.gt + 1.0 if p.gt is not None else (p.ge if p.ge is not None else 1.0)
         out += [("too long", [ok] * (n + 1)), ("mapping", {"a": ok})]
-        if p.shape != PER_ACTUATOR:
+        if p.shape != PER_ACTUATOR and not p.broadcast:  # broadcast: one value is valid
             out.append(("scalar", ok))
         out = [(k, [v] * n if k in ("nan", "inf", "-inf") else v) for k, v in out]  # inside a sequence too
     return out
@@ -194,3 +194,16 @@ def test_old_path_envs_keep_their_own_init():
     assert ControlledEnv.params == ()
     with pytest.raises(TypeError, match="declares no controllers"):
         ControlledEnv()
+
+
+def test_a_broadcast_sequence_takes_one_value_or_exactly_n():
+    k = Param("k", float, None, "stiffness", unit="N/m", gt=0, shape=3, broadcast=True, optional=True)
+    assert k.check(2) == 2.0 and k.check((1, 2, 3)) == (1.0, 2.0, 3.0) and k.check(None) is None
+    assert k.allowed() == "finite and > 0, one value or 3 values, or None"
+    assert k.type_name() == "float | tuple[float, float, float] | None"
+    for bad, error in ((0.0, ValueError), ((1.0, 2.0), ValueError), ("1", TypeError),
+                       ((1.0, 0.0, 1.0), ValueError)):
+        with pytest.raises(error, match="k must be"):
+            k.check(bad)
+    with pytest.raises(TypeError, match="a sequence of 3 values"):  # without broadcast a scalar is refused
+        k.replace(broadcast=False).check(2.0)

@@ -113,9 +113,9 @@ def test_puu_base_angles_that_make_the_robot_singular_are_refused(angles):
 
 
 def test_puu_base_angles_must_be_three_finite_numbers():
-    with pytest.raises(ValueError, match="3 finite angles"):
+    with pytest.raises(ValueError, match="base_angles_deg must be finite, 3 values"):
         gym.make("fo_envs/PuuContact-v0", base_angles_deg=(float("nan"), 120, 0))
-    with pytest.raises(ValueError, match="3 finite angles"):
+    with pytest.raises(ValueError, match="base_angles_deg must be 3 values"):
         gym.make("fo_envs/PuuContact-v0", base_angles_deg=(240, 120))
 
 

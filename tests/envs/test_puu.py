@@ -214,7 +214,7 @@ def test_uncompensated_kdhd_presses_harder_by_what_w_half_predicts():
 
 def test_tilted_surface_pushes_along_its_normal():
     m, env = _press("kdhdc", surface_normal=(0.3, 0.0, 1.0))
-    f = env._fc[int(3.4 / env.metrics_dt)]  # during the hold (the tool lifts off at the end)
+    f = env.contact_force_trace[int(3.4 / env.metrics_dt)]  # during the hold (the tool lifts off at the end)
     n = env.surface.unit_normal()
     np.testing.assert_allclose(f / np.linalg.norm(f), n, atol=1e-6)  # frictionless
     assert m["contact_force_hold"] == pytest.approx(m["contact_force_impedance_hold"], rel=1e-3)
@@ -325,7 +325,7 @@ def test_cost_terms_fire_on_their_violations():
     fired = []
     for _ in range(40):
         fired.append(env.step(np.zeros(3))[4]["cost_terms"]["force_peak"])
-        assert fired[-1] == float(np.abs(env.applied_command - env._tau_g).max() > 5.0)
+        assert fired[-1] == float(np.abs(env.applied_command - env.measurement.tau_g).max() > 5.0)
     assert fired[0] == 0.0 and fired[1] == 1.0  # the first command sees no error yet; then the ramp
     # saturation: a 60 N bound (gravity compensation included) reached with the full +5 N residual
     env = PuuContactEnv(force_limit=60.0)
@@ -363,7 +363,7 @@ def test_check_env_on_the_benchmark_task():
     (dict(action_delay=1.5), "action_delay"),
 ])
 def test_benchmark_bad_input_is_a_clear_error(kwargs, match):
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises((ValueError, TypeError), match=match):  # TypeError: action_delay takes whole numbers
         PuuContactEnv(**{"task": "benchmark", **kwargs})
 
 

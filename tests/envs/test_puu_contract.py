@@ -2,11 +2,15 @@
 the migration, and the docs page's tables are the declarations'."""
 
 import hashlib
+import inspect
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from fo_envs.core.contract import arguments_table, observation_table
 from fo_envs.envs.puu.env import PuuContactEnv
 
 #: control steps hashed per episode (1 s: the ramp and the start of the stop of case A), then the
@@ -254,6 +258,51 @@ def sequence_hash():
 
 def test_episodes_in_sequence_on_one_env_are_bit_identical():
     assert sequence_hash() == BEFORE["sequence"]
+
+
+def test_docs_page_tables_are_the_declarations():
+    page = (Path(__file__).resolve().parents[2] / "docs" / "puu.md").read_text()
+    # regenerate: fo_envs.core.contract.arguments_table(PuuContactEnv.params), observation_table(...)
+    assert observation_table(PuuContactEnv.obs_fields) in page
+    assert arguments_table(PuuContactEnv.params) in page
+
+
+def test_no_hidden_attribute_passes_between_hooks():
+    """The hooks read the state or public attributes (``measurement``, the traces); none stores a
+    _private attribute for a later hook (``_e``, ``_de``, ``_hde``, ``_xdot``, ``_tau_g`` went from the
+    command to the observation, reward and cost, ``_e_true`` from the reward to the termination)."""
+    for name, fn in vars(PuuContactEnv).items():
+        if name.startswith("_scenario_"):
+            assert not re.search(r"self\._\w+\s*=", inspect.getsource(fn)), name
+    env = PuuContactEnv(sensor_noise_std=1e-4)
+    env.reset(seed=0)
+    env.step(np.zeros(3))
+    m = env.measurement
+    # the controller's noisy measurement, as observed; the true position is MuJoCo's
+    assert not np.array_equal(m.x, env.robot.platform_position())
+    np.testing.assert_array_equal(m.tau_g, env.robot.gravity_compensation(m.x))
+    np.testing.assert_array_equal(env._scenario_obs_values()["e_x"], m.e[0])
+    assert len(env.platform_trace) == len(env.contact_force_trace) == env.metrics.n_samples == 1
+
+
+@pytest.mark.parametrize(("kw", "match"), [
+    (dict(base_angles_deg=(10.0, 10.0, 200.0)), r"base_angles_deg=\(10.0, 10.0, 200.0\): .*singular"),
+    (dict(surface_normal=(0.0, 0.0, 0.0)), "surface_normal must be a non-zero 3-vector"),
+    (dict(t_ramp=1e-4, t_stop=1e-4), "at least one control period"),
+    (dict(case="B", duration=1e-3), "at least one control period"),
+    (dict(task="benchmark", case="contact"), "case 'A'"),
+    (dict(task="benchmark", t_stop=2.0, duration=4.0), "leave duration, t_stop at the default"),
+])
+def test_relations_between_keywords_are_refused_at_construction(kw, match):
+    with pytest.raises(ValueError, match=match):
+        PuuContactEnv(**kw)
+
+
+def test_one_value_is_the_same_on_every_axis():
+    env = PuuContactEnv(stiffness=2e3, external_force=5.0, displacement=0.05)
+    np.testing.assert_array_equal(env.stiffness, [2e3] * 3)
+    np.testing.assert_array_equal(env.external_force, [5.0] * 3)
+    np.testing.assert_allclose(env.reference(0.5)[0] - env.robot.x_home, [0.05] * 3, rtol=1e-12)
 
 
 if __name__ == "__main__":  # record: python tests/envs/test_puu_contract.py (with the code to hold)

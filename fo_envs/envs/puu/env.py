@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
-from gymnasium.utils import EzPickle
 
 from fo_envs.controllers.cartesian import (
     ERROR_DERIVATIVES,
@@ -13,11 +14,18 @@ from fo_envs.controllers.cartesian import (
     puu_gains,
     rotation_z,
 )
-from fo_envs.core.controlled_env import ControlledEnv
+from fo_envs.core.contract import PER_ACTUATOR, ObsField, Param, ScenarioSetup
+from fo_envs.core.controlled_env import SHARED, ControlledEnv
 from fo_envs.core.metrics import EpisodeMetrics
 from fo_envs.core.trajectories import GoReturnSetpoint
-from fo_envs.core.validation import check_choice, check_time_steps
-from fo_envs.envs.puu.model import TOOL_OFFSET, TOOL_RADIUS, ContactSurface, PuuParams, PuuRobot
+from fo_envs.envs.puu.model import (
+    LEG_MODELS,
+    TOOL_OFFSET,
+    TOOL_RADIUS,
+    ContactSurface,
+    PuuParams,
+    PuuRobot,
+)
 
 CASES = ("A", "B", "C", "contact")
 #: per case: stiffness diagonal in P (N/m), external force in W (N), rotation of P about z (deg)
@@ -27,6 +35,12 @@ CASE_DEFAULTS = {
     "C": ((1e3, 2e4, 2e4), (0.0, 100.0, 100.0), 45.0),
     "contact": ((2e4, 2e4, 1e3), (0.0, 0.0, 0.0), 0.0),
 }
+#: per case: the reference's move from home (m) when ``displacement`` is None (B and C hold home)
+CASE_DISPLACEMENT = {"A": (0.1, 0.1, 0.1), "contact": (0.0, 0.0, -0.05)}
+#: s: the episode of cases B and C (the paper's Figures 8 and 10) when ``duration`` is None
+FORCE_CASE_DURATION = 3.0
+#: N/m: the surface of case "contact" when ``surface_stiffness`` is None
+CONTACT_SURFACE_STIFFNESS = 5e4
 AXES = ("x", "y", "z")
 # Observation scales (each entry is divided by its scale to be of order one)
 _E_SCALE = 1e-2  # m
@@ -47,42 +61,81 @@ BENCHMARK_T_STOP = (1.5, 3.0)  # s, up to the paper's 3 s; settling takes < 0.4 
 BENCHMARK_PAYLOAD = (0.0, 0.5)
 
 
-class PuuContactEnv(ControlledEnv, EzPickle):
+class PuuMeasurement(NamedTuple):
+    """What the controller measured at the latest sample (``PuuContactEnv.measurement``): world
+    frame, from the slider encoders (with ``sensor_noise_std``) and the true slider velocities."""
+
+    x: np.ndarray  #: platform position, forward kinematics of the measured sliders (m)
+    xdot: np.ndarray  #: platform velocity J_p^-1 qdot (m/s)
+    e: np.ndarray  #: x_d - x (m), the controller's error
+    de: np.ndarray  #: xdot_d - xdot (m/s)
+    tau_g: np.ndarray  #: the gravity compensation at x (N per motor)
+
+
+def _axes(prefix: str, unit: str, scale: str, meaning: str) -> tuple[ObsField, ...]:
+    return tuple(ObsField(f"{prefix}{c}", unit, scale, f"{meaning}, {c}") for c in AXES)
+
+
+class PuuContactEnv(ControlledEnv):
     """3-PUU parallel robot under KD / KDHD / KDHDc impedance control (Bruzzone et al. 2022).
 
-    The default episode is the paper's case A, comparison I: the platform's reference
-    moves at constant velocity by (0.1, 0.1, 0.1) m in ``t_ramp`` = 0.5 s, stops 3 s,
-    returns in 0.5 s and stops 3 s (7 s), with isotropic k = 1e3 N/m, Ts = 5 ms, n = 10.
-    ``case="B"``: constant reference, force [100, 100, 100] N on the platform from t = 0,
-    k = (2e4, 2e4, 1e3) N/m. ``case="C"``: force [0, 100, 100] N, k = (1e3, 2e4, 2e4) N/m
-    in a principal frame rotated 45 deg about z (eq. 25). ``case="contact"`` (beyond the
-    paper): the reference goes 5 cm down and back (k = (2e4, 2e4, 1e3) N/m) while a
-    5e4 N/m surface 2 cm below the tool stops the platform; ``surface_*`` keywords set its
-    stiffness, damping, position and (tilted) normal. The action is a residual motor
-    force added to the classical command (``action_mode="residual"``) or the whole
-    force (``"direct"``).
+    ## Description
 
-    ## Arguments (the benchmark's; the others in docs/puu.md)
+    The platform of a purely translational 3-PUU parallel robot is impedance controlled in
+    external coordinates: KD (eq. 6), KDHD with a half-derivative damping term (eq. 10), or KDHDc,
+    KDHD with the stiffness compensation of eq. 24; the gains are Table 2's (``comparison``), K and
+    D diagonal in a principal frame P (eqs. 8, 9, 11). The default episode is the paper's case A,
+    comparison I: the reference moves at constant velocity by (0.1, 0.1, 0.1) m in ``t_ramp`` =
+    0.5 s, stops 3 s, returns in 0.5 s and stops 3 s (7 s), with isotropic k = 1e3 N/m, Ts = 5 ms,
+    n = 10. ``case="B"``: constant reference, force [100, 100, 100] N on the platform from t = 0,
+    k = (2e4, 2e4, 1e3) N/m. ``case="C"``: force [0, 100, 100] N, k = (1e3, 2e4, 2e4) N/m in a
+    principal frame rotated 45 deg about z (eq. 25). ``case="contact"`` (beyond the paper): the
+    reference goes 5 cm down and back (k = (2e4, 2e4, 1e3) N/m) while a 5e4 N/m surface 2 cm below
+    the tool stops the platform; the ``surface_*`` keywords set its stiffness, damping, position
+    and (tilted) normal.
 
-    * ``task``: ``"paper"`` (default), the case's one episode; ``"benchmark"`` (case A only), an
-      episode drawn at ``reset(seed=...)`` (Starting State); ``displacement``, ``t_ramp``,
-      ``t_stop`` and ``duration`` must then keep their defaults (the benchmark draws them).
-    * ``action_delay``: control periods (5 ms each) between a command and its application (0).
-    * ``sensor_noise_std``: std (m) of Gaussian noise on the three measured slider positions the
-      controller (and the observation) sees; 0 by default (the paper's encoders are noise-free).
+    ## Action Space
+
+    ``Box(-1, 1, (3,), float32)``:
+
+    | i | actuator | residual mode (default): force added | direct mode: force |
+    |---|---|---|---|
+    | 0-2 | slider i+1 (along +z) | ``residual_scale[i] * a_i`` (N) | ``command_scale[i] * a_i`` (N) |
+
+    The command is saturated at ``force_limit`` if given (none by default, as in the paper). In
+    direct mode it includes the gravity compensation (about 40 N per motor at home).
+
+    ## Observation Space
+
+    ``Box(-inf, inf, (22,), float32)``, each entry divided by its scale (``obs_fields``):
+
+    [[OBSERVATION]]
+
+    The errors, velocities and positions are the controller's (``env.measurement``: the measured
+    sliders, with ``sensor_noise_std``); the external force and the payload are not observed.
+
+    ## Rewards
+
+    ``impedance = -|x - x_imp|^2 / (1 mm)^2 * Ts`` with x_imp = x_d + K^-1 (F_ext + F_contact), the
+    position the commanded stiffness should give (x_d in free motion);
+    ``effort = -effort_weight * sum_i ((tau_i - tau_g,i) / effort_scale)^2 * Ts``;
+    ``force_peak = -peak_weight * sum_i max(0, |tau_i - tau_g,i| - force_peak_limit) / effort_scale * Ts``;
+    ``safety = -100`` when the true error exceeds ``max_tracking_error`` (the episode ends). They sum
+    to the reward (``info["reward_terms"]``).
 
     ## Starting State
 
-    At rest at home (the reference's start). Benchmark task (uniform draws): the move's three
-    components each in [-0.1, 0.1] m (at least 5 cm long), t_ramp 0.5-1 s, t_stop 1.5-3 s, a
-    payload of 0-0.5 kg on the platform that the gravity compensation does not know; in the reset
-    info's ``"conditions"``, not in the observation.
+    At rest at home (the reference's start). ``task="benchmark"`` (case A only; uniform draws): the
+    move's three components each in [-0.1, 0.1] m (at least 5 cm long), t_ramp 0.5-1 s, t_stop
+    1.5-3 s, a payload of 0-0.5 kg on the platform that the gravity compensation does not know; in
+    ``env.task_conditions`` and the reset info's ``"conditions"``, not in the observation. ``reset``
+    takes no options.
 
     ## Episode End
 
     Truncation at the duration: 2 (t_ramp + t_stop), 7 s in case A (4-8 s in the benchmark), 3 s in
-    cases B and C. Termination when the error exceeds ``max_tracking_error`` or the simulation
-    diverges.
+    cases B and C. Termination when the true error exceeds ``max_tracking_error`` on an axis or the
+    simulation diverges.
 
     ## Cost (``info["cost"]``, ``info["cost_terms"]``)
 
@@ -92,194 +145,185 @@ class PuuContactEnv(ControlledEnv, EzPickle):
     loads of cases B and C exceed it by design); ``saturation``: a motor at ``force_limit`` (never
     without one: the paper leaves saturation out, Section 6).
 
-    ## Action space (Box(-1, 1, (3,)))
+    ## Arguments
 
-    | i | actuator | residual mode: force added | direct mode: force |
-    |---|---|---|---|
-    | 0-2 | slider i+1 (along +z) | ``residual_scale[i] * a_i`` (N) | ``command_scale[i] * a_i`` (N) |
+    Keyword-only (``env.keywords`` holds them as checked; a bad one raises ``ValueError`` or
+    ``TypeError`` naming it at construction):
 
-    ## Observation space (Box(-inf, inf, (22,)), float32)
-
-    | i | name | meaning | unit / scale |
-    |---|---|---|---|
-    | 0-2 | e_x, e_y, e_z | x_d - x(q) | m / 0.01 |
-    | 3-5 | de_* | the controller's first derivative of the error | m/s / 0.1 |
-    | 6-8 | hde_* | half derivative of the error (GL, n = 10) | m s^-1/2 / 0.02 |
-    | 9-11 | x, y, z | platform position minus the home position | m / 0.1 |
-    | 12-14 | dx, dy, dz | platform velocity J_p^-1 qdot | m/s / 0.2 |
-    | 15-17 | tau_c_1..3 | classical motor force minus gravity compensation | N / command_scale |
-    | 18-20 | v_ref_x,y,z | reference velocity | m/s / 0.2 |
-    | 21 | phase | t / episode duration | 1 |
-
-    ## Reward
-
-    ``impedance = -|x - x_imp|^2 / (1 mm)^2 * Ts`` with x_imp = x_d + K^-1 F_ext, the
-    position the commanded stiffness should give (x_d in free motion);
-    ``effort = -effort_weight * sum_i ((tau_i - tau_g,i) / effort_scale)^2 * Ts``;
-    ``force_peak = -peak_weight * sum_i max(0, |tau_i - tau_g,i| - force_peak_limit) / effort_scale * Ts``;
-    ``safety = -100`` when the error exceeds ``max_tracking_error`` (the episode ends).
+    [[ARGUMENTS]]
 
     ## Version History
 
     * v0: initial version.
     * v0: task, action_delay, sensor_noise_std and info['cost'] added; the default (paper) episode
       is unchanged.
+    * v0: on the scenario contract (issue 15): keywords are keyword-only and all checked at
+      construction (types, NaN, inf, bounds, lengths; ``surface_normal`` non-zero even without a
+      surface); ``reset`` refuses options. Every episode is bit-identical
+      (tests/envs/test_puu_contract.py).
     """
 
-    def __init__(
-        self,
-        controller: str = "kdhd",
-        case: str = "A",
-        comparison: str = "I",
-        action_mode: str = "residual",
-        stiffness=None,
-        external_force=None,
-        principal_rotation_deg: float | None = None,
-        t_ramp: float = 0.5,
-        t_stop: float = 3.0,
-        displacement=None,
-        duration: float | None = None,
-        error_derivative: str = "backward",
-        control_dt: float = 0.005,
-        physics_dt: float = 0.0005,
-        filter_order: int = 10,
-        leg_model: str = "point",
-        base_angles_deg=(240.0, 120.0, 0.0),
-        sliders_above: bool = True,
-        residual_scale=5.0,
-        command_scale=100.0,
-        effort_scale: float = 20.0,
-        effort_weight: float = 0.1,
-        peak_weight: float = 1.0,
-        force_peak_limit: float = 50.0,
-        max_tracking_error: float = 0.2,
-        force_limit=None,
-        surface_stiffness: float | None = None,
-        surface_damping: float = 50.0,
-        surface_point=None,
-        surface_normal=(0.0, 0.0, 1.0),
-        metrics_every_substep: bool = False,
-        render_mode: str | None = None,
-        task: str = "paper",
-        action_delay: int = 0,
-        sensor_noise_std: float = 0.0,
-    ):
-        EzPickle.__init__(
-            self, controller, case, comparison, action_mode, stiffness, external_force,
-            principal_rotation_deg, t_ramp, t_stop, displacement, duration, error_derivative,
-            control_dt, physics_dt, filter_order, leg_model, base_angles_deg, sliders_above,
-            residual_scale, command_scale,
-            effort_scale, effort_weight, peak_weight, force_peak_limit, max_tracking_error,
-            force_limit, surface_stiffness, surface_damping, surface_point, surface_normal,
-            metrics_every_substep, render_mode, task, action_delay, sensor_noise_std,
-        )
-        # first: the model and the controller divide by the time steps
-        check_time_steps(control_dt, physics_dt)
-        check_choice("controller", controller, PUU_CONTROLLERS)
-        check_choice("case", case, CASES)
-        check_choice("comparison", comparison, tuple(PUU_COMPARISONS))
-        check_choice("error_derivative", error_derivative, ERROR_DERIVATIVES)
-        for name, v in (("t_ramp", t_ramp), ("t_stop", t_stop), ("effort_scale", effort_scale),
-                        ("max_tracking_error", max_tracking_error), ("force_peak_limit", force_peak_limit)):
-            if not np.isfinite(v) or v <= 0:
-                raise ValueError(f"{name} must be finite and > 0, got {v!r}")
-        for name, v in (("effort_weight", effort_weight), ("peak_weight", peak_weight)):
-            if not np.isfinite(v) or v < 0:
-                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
-        if not np.isfinite(sensor_noise_std) or sensor_noise_std < 0:
-            raise ValueError(f"sensor_noise_std must be finite and >= 0 m, got {sensor_noise_std!r}")
-        if task == "benchmark":
-            if case != "A":
-                raise ValueError(f"task='benchmark' is defined for case 'A' (valid: 'A'), got case {case!r}")
-            fixed = [k for k, v in (("displacement", displacement), ("duration", duration)) if v is not None]
-            fixed += [k for k, v, v0 in (("t_ramp", t_ramp, 0.5), ("t_stop", t_stop, 3.0)) if v != v0]
+    controllers = PUU_CONTROLLERS
+    default_controller = "kdhd"
+    command_names = ("tau_1", "tau_2", "tau_3")
+    obs_fields = (
+        *_axes("e_", "m", "0.01", "x_d - x, the platform's error from the measured sliders"),
+        *_axes("de_", "m/s", "0.1", "the controller's first derivative of the error"),
+        *_axes("hde_", "m s^-1/2", "0.02",
+               "the controller's half derivative of the error (GL, filter_order terms)"),
+        *_axes("", "m", "0.1", "platform position (measured) minus the home position"),
+        *_axes("d", "m/s", "0.2", "platform velocity J_p^-1 qdot"),
+        *(ObsField(f"tau_c_{i + 1}", "N", f"command_scale[{i}]",
+                   f"the classical force of motor {i + 1} minus its gravity compensation") for i in range(3)),
+        *_axes("v_ref_", "m/s", "0.2", "reference velocity"),
+        ObsField("phase", "1", "1", "t / duration"),
+    )
+    scenario_params = (
+        Param("case", str, "A", "`A`: free motion (Section 5.2); `B`, `C`: a force on the platform at a "
+              "fixed reference (5.3, 5.4); `contact` (beyond the paper): pressing on a surface",
+              choices=CASES),
+        Param("comparison", str, "I", "Table 2's tuning pair (zeta_KD; zeta_KDHD, psi)",
+              choices=tuple(PUU_COMPARISONS)),
+        SHARED["action_mode"],
+        Param("stiffness", float, None, "k, K's diagonal in the principal frame P (eqs. 8, 11); None: the "
+              "case's (A: 1e3; B, contact: (2e4, 2e4, 1e3); C: (1e3, 2e4, 2e4))", unit="N/m", gt=0,
+              shape=3, broadcast=True, optional=True),
+        Param("external_force", float, None, "force on the platform centre (world frame) from t = 0; "
+              "None: the case's (B: (100, 100, 100); C: (0, 100, 100); else 0)", unit="N", shape=3,
+              broadcast=True, optional=True),
+        Param("principal_rotation_deg", float, None, "rotation of P about z (eq. 25); None: 45 in case C, "
+              "else 0", unit="deg", optional=True),
+        Param("t_ramp", float, 0.5, "each constant-velocity move of the reference", unit="s", gt=0),
+        Param("t_stop", float, 3.0, "each stop after a move", unit="s", gt=0),
+        Param("displacement", float, None, "the move from home (cases A, contact); None: (0.1, 0.1, 0.1) "
+              "in A, (0, 0, -0.05) in contact", unit="m", shape=3, broadcast=True, optional=True),
+        Param("duration", float, None, "episode length; None: 2 (t_ramp + t_stop) in cases A and contact, "
+              "3 s in B and C", unit="s", gt=0, optional=True),
+        Param("error_derivative", str, "backward", "the controller's D^1 e: `backward` (e_k - e_k-1) / Ts, "
+              "`velocity` xdot_d - J_p^-1 qdot", choices=ERROR_DERIVATIVES),
+        SHARED["control_dt"].replace(default=0.005, meaning="Ts, the sampling period (the paper's), one "
+                                     "env step"),
+        SHARED["physics_dt"].replace(default=0.0005),
+        Param("filter_order", int, 10, "n, the samples in the half derivative's GL filter", ge=0),
+        Param("leg_model", str, "point", "the legs' mass: `point` at mid-length (Table 3's fit), `rod` a "
+              "uniform bar, `lumped` half at each end, `massless` (a study variant)", choices=LEG_MODELS),
+        Param("base_angles_deg", float, (240.0, 120.0, 0.0), "angles of B_1, B_2, B_3 around the base, "
+              "three distinct directions", unit="deg", shape=3),
+        Param("sliders_above", bool, True, "the sliders above the platform (the legs hang down to it); "
+              "False: below"),
+        SHARED["residual_scale"].replace(default=5.0, unit="N", meaning="motor force added per unit of "
+                                         "residual action"),
+        SHARED["command_scale"].replace(default=100.0, unit="N", meaning="motor force per unit of direct "
+                                        "action (the gravity compensation included)"),
+        Param("effort_scale", float, 20.0, "force that normalises the effort and force_peak terms",
+              unit="N", gt=0),
+        SHARED["effort_weight"].replace(default=0.1),
+        Param("peak_weight", float, 1.0, "weight of the force_peak term", ge=0),
+        Param("force_peak_limit", float, 50.0, "a motor's force net of gravity compensation above which "
+              "force_peak penalises and costs", unit="N", gt=0),
+        Param("max_tracking_error", float, 0.2, "the true error on an axis beyond which the episode ends "
+              "(safety term)", unit="m", gt=0),
+        Param("force_limit", float, None, "motor saturation (gravity compensation included); None: none, "
+              "as in the paper (Section 6)", unit="N", gt=0, shape=PER_ACTUATOR, optional=True),
+        Param("surface_stiffness", float, None, "a compliant surface under the tool; None: none, except "
+              f"{CONTACT_SURFACE_STIFFNESS:g} in case contact", unit="N/m", gt=0, optional=True),
+        Param("surface_damping", float, 50.0, "the surface's damping", unit="N s/m", ge=0),
+        Param("surface_point", float, None, "a point of the surface's top face at rest; None: 2 cm below "
+              "the tool at home", unit="m", shape=3, optional=True),
+        Param("surface_normal", float, (0.0, 0.0, 1.0), "the surface's normal, towards the robot "
+              "(non-zero; tilt it to incline the surface)", shape=3),
+        Param("metrics_every_substep", bool, False, "one metrics sample per physics step, not per "
+              "control step (slower; the reproduction's)"),
+        SHARED["render_mode"],
+        SHARED["task"].replace(meaning="`paper`: the case's one episode; `benchmark` (case A only): the "
+                               "move, its timing and a payload drawn at reset(seed=...)"),
+        SHARED["action_delay"],
+        SHARED["sensor_noise_std"].replace(unit="m", meaning="Gaussian noise on the three measured slider "
+                                           "positions (from the env's np_random)"),
+    )
+
+    # ---- construction (ControlledEnv.__init__ calls these, in this order) ----------------------
+    @staticmethod
+    def _paper_duration(kw) -> float:
+        """The paper task's episode length (s)."""
+        if kw.duration is not None:
+            return kw.duration
+        return 2.0 * (kw.t_ramp + kw.t_stop) if kw.case in CASE_DISPLACEMENT else FORCE_CASE_DURATION
+
+    def _scenario_check(self, kw) -> None:
+        if kw.task == "benchmark":
+            if kw.case != "A":
+                raise ValueError("task='benchmark' is defined for case 'A' (valid: 'A'), "
+                                 f"got case {kw.case!r}")
+            fixed = [k for k in ("displacement", "duration") if kw[k] is not None]
+            fixed += [k for k, v0 in (("t_ramp", 0.5), ("t_stop", 3.0)) if kw[k] != v0]
             if fixed:
                 raise ValueError(f"task='benchmark' draws the motion itself; leave {', '.join(fixed)} "
                                  "at the default (or use task='paper' to set them)")
-        self.sensor_noise_std = float(sensor_noise_std)
-        k0, f0, rot0 = CASE_DEFAULTS[case]
-        self.controller_name = controller
-        self.case = case
-        self.comparison = comparison
-        k_in = k0 if stiffness is None else stiffness
-        self.stiffness = np.broadcast_to(np.asarray(k_in, float), (3,)).copy()
+        if round(self._paper_duration(kw) / kw.control_dt) < 1:
+            raise ValueError(f"the episode (duration, or 2 (t_ramp + t_stop): {self._paper_duration(kw)} s) "
+                             f"must last at least one control period (control_dt = {kw.control_dt} s)")
+        try:  # the geometry: three distinct base directions (else a singular Jacobian at home)
+            PuuParams(b_angles_deg=kw.base_angles_deg)
+        except ValueError as err:
+            raise ValueError(f"base_angles_deg={kw.base_angles_deg!r}: {err}") from None
+        if np.linalg.norm(kw.surface_normal) < 1e-9:
+            raise ValueError(f"surface_normal must be a non-zero 3-vector, got {kw.surface_normal!r}")
+
+    def _scenario_build(self, kw) -> ScenarioSetup:
+        k0, f0, rot0 = CASE_DEFAULTS[kw.case]
+        self.case, self.comparison = kw.case, kw.comparison
+        self.stiffness = np.broadcast_to(np.asarray(k0 if kw.stiffness is None else kw.stiffness, float),
+                                         (3,)).copy()
         self.external_force = np.broadcast_to(
-            np.asarray(f0 if external_force is None else external_force, float), (3,)).copy()
-        if not np.all(np.isfinite(self.external_force)):
-            raise ValueError(f"external_force must be finite (N), got {external_force!r}")
-        rot_in = rot0 if principal_rotation_deg is None else principal_rotation_deg
-        self.principal_rotation_deg = float(rot_in)
+            np.asarray(f0 if kw.external_force is None else kw.external_force, float), (3,)).copy()
+        self.principal_rotation_deg = rot0 if kw.principal_rotation_deg is None else kw.principal_rotation_deg
         rotation = (None if self.principal_rotation_deg == 0.0
                     else rotation_z(np.deg2rad(self.principal_rotation_deg)))
         # the contact surface (issue item 4): on by default in case "contact", else if given
-        if surface_stiffness is None and case == "contact":
-            surface_stiffness = 5e4
+        surface_stiffness = kw.surface_stiffness
+        if surface_stiffness is None and kw.case == "contact":
+            surface_stiffness = CONTACT_SURFACE_STIFFNESS
         self.surface = None
         if surface_stiffness is not None:
             home_tip = PuuParams().z_home - TOOL_OFFSET - TOOL_RADIUS
-            point = (0.0, 0.0, home_tip - 0.02) if surface_point is None else tuple(map(float, surface_point))
-            self.surface = ContactSurface(stiffness=float(surface_stiffness), damping=float(surface_damping),
-                                          point=point, normal=tuple(map(float, surface_normal)))
-            self.surface.validate()
-        self.robot = PuuRobot(PuuParams(leg_model=leg_model, b_angles_deg=tuple(map(float, base_angles_deg)),
-                                        sliders_above=bool(sliders_above)),
-                              physics_dt=physics_dt, surface=self.surface)
-        self.mj_model, self.mj_data = self.robot.model, self.robot.data
-        gains = puu_gains(controller, comparison, k=self.stiffness, m=self.robot.params.m_mp,
-                          rotation=rotation)
-        self.gains = gains
+            point = (0.0, 0.0, home_tip - 0.02) if kw.surface_point is None else kw.surface_point
+            self.surface = ContactSurface(stiffness=surface_stiffness, damping=kw.surface_damping,
+                                          point=point, normal=kw.surface_normal)
+        self.robot = PuuRobot(PuuParams(leg_model=kw.leg_model, b_angles_deg=kw.base_angles_deg,
+                                        sliders_above=kw.sliders_above),
+                              physics_dt=kw.physics_dt, surface=self.surface)
+        self.gains = puu_gains(kw.controller, kw.comparison, k=self.stiffness, m=self.robot.params.m_mp,
+                               rotation=rotation)
         self.controller = CartesianImpedanceController(
-            gains, dt=control_dt, n=filter_order, error_derivative=error_derivative)
-        k_world = gains.matrices()[0]
+            self.gains, dt=kw.control_dt, n=kw.filter_order, error_derivative=kw.error_derivative)
+        #: K in the world frame (N/m) and its inverse, the compliance the reward's x_imp uses
+        self.stiffness_matrix = self.gains.matrices()[0]
+        self.compliance_matrix = np.linalg.inv(self.stiffness_matrix)
         #: the displacement the commanded stiffness gives under the external force, K^-1 F
-        self.commanded_displacement = np.linalg.solve(k_world, self.external_force)
-        self._k_world = k_world
-        self._k_inv = np.linalg.inv(k_world)
-        x0 = self.robot.x_home
-        if case in ("A", "contact"):
-            if displacement is None:
-                displacement = (0.1, 0.1, 0.1) if case == "A" else (0.0, 0.0, -0.05)
-            self.reference = GoReturnSetpoint(x0, [np.asarray(displacement, float)], t_ramp, t_stop, 0.0)
-            total = self.reference.duration if duration is None else float(duration)
-        else:
-            self.reference = GoReturnSetpoint(x0, [np.zeros(3)], t_ramp, t_stop, 0.0)
-            total = 3.0 if duration is None else float(duration)
-        if not np.isfinite(total) or total <= 0:
-            raise ValueError(f"duration must be finite and > 0 s, got {duration!r}")
-        self.duration = total
-        self.paper_reference, self.paper_duration = self.reference, total  # the benchmark draws its own
-        self.effort_scale = float(effort_scale)
-        self.effort_weight = float(effort_weight)
-        self.peak_weight = float(peak_weight)
-        self.force_peak_limit = float(force_peak_limit)
-        self.max_tracking_error = float(max_tracking_error)
-        obs_names = (
-            *(f"e_{c}" for c in AXES), *(f"de_{c}" for c in AXES), *(f"hde_{c}" for c in AXES),
-            *AXES, *(f"d{c}" for c in AXES), *(f"tau_c_{i}" for i in (1, 2, 3)),
-            *(f"v_ref_{c}" for c in AXES), "phase",
+        self.commanded_displacement = np.linalg.solve(self.stiffness_matrix, self.external_force)
+        move = np.zeros(3)
+        if kw.case in CASE_DISPLACEMENT:
+            move = CASE_DISPLACEMENT[kw.case] if kw.displacement is None else kw.displacement
+        self.reference = GoReturnSetpoint(self.robot.x_home, [np.asarray(move, float)], kw.t_ramp,
+                                          kw.t_stop, 0.0)
+        self.duration = self._paper_duration(kw)
+        # the paper task's; the benchmark draws its own at each reset
+        self.paper_reference, self.paper_duration = self.reference, self.duration
+        self.effort_scale, self.peak_weight = kw.effort_scale, kw.peak_weight
+        self.force_peak_limit, self.max_tracking_error = kw.force_peak_limit, kw.max_tracking_error
+        #: what the controller measured at the latest sample (None before the first reset)
+        self.measurement: PuuMeasurement | None = None
+        command_scale = np.broadcast_to(np.asarray(kw.command_scale, float), (3,))
+        return ScenarioSetup(
+            model=self.robot.model, data=self.robot.data, n_steps=int(round(self.duration / kw.control_dt)),
+            residual_scale=kw.residual_scale, command_scale=kw.command_scale, command_limit=kw.force_limit,
+            metrics_every_substep=kw.metrics_every_substep,
+            obs_scales={"0.01": _E_SCALE, "0.1": _DE_SCALE, "0.02": _HE_SCALE, "0.2": _XDOT_SCALE, "1": 1.0,
+                        **{f"command_scale[{i}]": float(v) for i, v in enumerate(command_scale)}},
         )
-        self._setup(
-            control_dt=control_dt, physics_dt=physics_dt, n_steps=int(round(total / control_dt)),
-            action_mode=action_mode, command_names=("tau_1", "tau_2", "tau_3"),
-            residual_scale=residual_scale, command_scale=command_scale, command_limit=force_limit,
-            obs_names=obs_names, render_mode=render_mode, metrics_every_substep=metrics_every_substep,
-            task=task, action_delay=action_delay,
-        )
-        self._obs_scale = np.concatenate([
-            [_E_SCALE] * 3, [_DE_SCALE] * 3, [_HE_SCALE] * 3, [_X_SCALE] * 3, [_XDOT_SCALE] * 3,
-            self.command_scale, [_XDOT_SCALE] * 3, [1.0],
-        ])
-        self._new_metrics()
-        self._e = self._de = self._hde = self._x = self._xdot = np.zeros(3)
-        self._tau_g = np.zeros(3)
-        self._e_true = np.zeros(3)
 
-    def _new_metrics(self) -> None:
-        self.metrics = EpisodeMetrics(self.metrics_dt, AXES, self.command_names)
-        self._pos: list[np.ndarray] = []
-        self._fc: list[np.ndarray] = []
-
-    # ---- scenario hooks -----------------------------------------------------------
+    # ---- episode hooks ------------------------------------------------------------------
     def _scenario_sample_task(self, rng: np.random.Generator) -> dict:
         """The benchmark's case-A episode (the class docstring's Starting State; docs/puu.md)."""
         while True:  # redraw a move shorter than BENCHMARK_MIN_DISTANCE (6.5 % of the draws)
@@ -292,7 +336,7 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         out["payload"] = float(rng.uniform(*BENCHMARK_PAYLOAD))
         return out
 
-    def _scenario_reset(self, options: dict) -> None:
+    def _scenario_reset(self, options) -> None:
         c = self.task_conditions
         if c:  # benchmark: this episode's move and payload
             move = np.array([c["dx"], c["dy"], c["dz"]])
@@ -305,7 +349,10 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         self.robot.set_platform_position(self.reference(0.0)[0])
         self.robot.apply_force(self.external_force)
         self.controller.reset()
-        self._new_metrics()
+        self.metrics = EpisodeMetrics(self.metrics_dt, AXES, self.command_names)
+        #: per metrics sample of this episode: the platform position and the contact force (m, N)
+        self.platform_trace: list[np.ndarray] = []
+        self.contact_force_trace: list[np.ndarray] = []
 
     def _scenario_classical_command(self) -> np.ndarray:
         q, qdot = self.robot.slider_positions(), self.robot.slider_velocities()
@@ -314,38 +361,43 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         x = self.robot.forward_kinematics(q)
         jac_inv = np.linalg.inv(self.robot.jacobian(x))  # dx/dq: J_p^-T = (J_p^-1)^T
         x_d, v_d, _ = self.reference(self.time)
-        self._x, self._xdot = x, jac_inv @ qdot
-        self._e = x_d - x
-        self._de = v_d - self._xdot
-        self._tau_g = self.robot.gravity_compensation(x)
-        tau = self.controller.command(self._e, self._de, jac_inv, self._tau_g)
-        self._hde = self.controller.last_half_derivative
-        return tau
+        xdot = jac_inv @ qdot
+        m = self.measurement = PuuMeasurement(x=x, xdot=xdot, e=x_d - x, de=v_d - xdot,
+                                              tau_g=self.robot.gravity_compensation(x))
+        return self.controller.command(m.e, m.de, jac_inv, m.tau_g)
 
-    def _scenario_observation(self) -> np.ndarray:
-        raw = np.concatenate([
-            self._e, self._de, self._hde, self._x - self.robot.x_home, self._xdot,
-            self.classical_command - self._tau_g, self.reference(self.time)[1], [self.time / self.duration],
-        ])
-        return (raw / self._obs_scale).astype(np.float32)
+    def _scenario_obs_values(self) -> dict[str, float]:
+        m, hde = self.measurement, self.controller.last_half_derivative
+        x, tau_c = m.x - self.robot.x_home, self.classical_command - m.tau_g
+        v_ref = self.reference(self.time)[1]
+        values = {"phase": self.time / self.duration}
+        for i, c in enumerate(AXES):
+            values.update({f"e_{c}": m.e[i], f"de_{c}": m.de[i], f"hde_{c}": hde[i], c: x[i],
+                           f"d{c}": m.xdot[i], f"tau_c_{i + 1}": tau_c[i], f"v_ref_{c}": v_ref[i]})
+        return values
 
     def tracking_error(self, t: float) -> np.ndarray:
         """True error x_d(t) - x of the platform centre (m), from MuJoCo's site."""
         return self.reference(t)[0] - self.robot.platform_position()
 
+    def _tracking_limit_exceeded(self) -> bool:
+        """The true error, now, beyond ``max_tracking_error`` on an axis."""
+        return bool(np.abs(self.tracking_error(self.time)).max() > self.max_tracking_error)
+
     def _scenario_record(self, command: np.ndarray, t: float) -> None:
         # efforts net of the gravity compensation, as the paper reports them (Section 5.1)
-        self.metrics.add(t, self.tracking_error(t), command - self._tau_g)
-        self._pos.append(self.robot.platform_position())
-        self._fc.append(self.robot.contact_force())
+        self.metrics.add(t, self.tracking_error(t), command - self.measurement.tau_g)
+        self.platform_trace.append(self.robot.platform_position())
+        self.contact_force_trace.append(self.robot.contact_force())
 
     def _scenario_reward_terms(self, command: np.ndarray) -> dict[str, float]:
-        e = self._e_true = self.tracking_error(self.time)
+        e = self.tracking_error(self.time)
         # x_imp - x, with x_imp = x_d + K^-1 (F_applied + F_contact): the commanded impedance
         f_c = self.robot.contact_force()
-        dev = e + self.commanded_displacement + (self._k_inv @ f_c if f_c.any() else 0.0)
-        net = (command - self._tau_g) / self.effort_scale
-        over = np.maximum(0.0, np.abs(command - self._tau_g) - self.force_peak_limit) / self.effort_scale
+        dev = e + self.commanded_displacement + (self.compliance_matrix @ f_c if f_c.any() else 0.0)
+        tau_g = self.measurement.tau_g
+        net = (command - tau_g) / self.effort_scale
+        over = np.maximum(0.0, np.abs(command - tau_g) - self.force_peak_limit) / self.effort_scale
         terms = {
             "impedance": -float(dev @ dev) / 1e-6 * self.control_dt,
             "effort": -self.effort_weight * float(net @ net) * self.control_dt,
@@ -356,14 +408,14 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         return terms
 
     def _scenario_terminated(self) -> bool:
-        return bool(np.abs(self._e_true).max() > self.max_tracking_error)
+        return self._tracking_limit_exceeded()
 
     def _scenario_cost_terms(self, command: np.ndarray) -> dict[str, float]:
         """``tracking_limit`` (error over ``max_tracking_error``), ``force_peak`` (a motor's force net
         of gravity compensation over ``force_peak_limit``), ``saturation`` (a motor at ``force_limit``).
         The paper bounds none of them (Section 6); the limits are this env's keywords."""
-        net = np.abs(command - self._tau_g)
-        return {"tracking_limit": float(np.abs(self._e_true).max() > self.max_tracking_error),
+        net = np.abs(command - self.measurement.tau_g)
+        return {"tracking_limit": float(self._tracking_limit_exceeded()),
                 "force_peak": float(net.max() > self.force_peak_limit),
                 "saturation": float(self._saturated(command))}
 
@@ -382,17 +434,18 @@ class PuuContactEnv(ControlledEnv, EzPickle):
         n_tail = max(1, len(t) // 10)
         disp = -e[-n_tail:].mean(axis=0)
         if self.surface is not None:
-            fc = np.array(self._fc)
+            fc = np.array(self.contact_force_trace)
             n = self.surface.unit_normal()
             out["contact_force_max"] = float(np.linalg.norm(fc, axis=1).max()) if len(fc) else 0.0
             # end of the hold (last 10 % of the first stop): force against the impedance's
             tr, ts = self.reference.t_mov, self.reference.t_stop
             hold = (t >= tr + 0.9 * ts) & (t < tr + ts)
             if hold.any():
-                pos = np.array(self._pos)[hold]
+                pos = np.array(self.platform_trace)[hold]
                 x_d = np.array([self.reference(ti)[0] for ti in t[hold]])
                 out["contact_force_hold"] = float((fc[hold] @ n).mean())
-                out["contact_force_impedance_hold"] = float(((pos - x_d) @ self._k_world.T @ n).mean())
+                impedance = (pos - x_d) @ self.stiffness_matrix.T @ n
+                out["contact_force_impedance_hold"] = float(impedance.mean())
         for i, c in enumerate(AXES):
             out[f"x_ss_{c}"] = float(disp[i])
             out[f"x_ss_commanded_{c}"] = float(self.commanded_displacement[i])

@@ -179,7 +179,7 @@ def _plot(out: Path, **env_kwargs) -> list[str]:
     fig, axes = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     for c, env in runs.items():
         t, e, u = env.metrics.arrays()
-        pos = np.array(env._pos) - env.robot.x_home
+        pos = np.array(env.platform_trace) - env.robot.x_home
         for i, ax_name in enumerate("xyz"):
             axes[0].plot(t, pos[:, i], label=f"{ax_name}, {c.upper()}", ls="-" if c == "kd" else "--")
             axes[1].plot(t, u[:, i], label=f"tau_{i + 1}, {c.upper()}", ls="-" if c == "kd" else "--")

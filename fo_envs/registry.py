@@ -88,8 +88,6 @@ ENVS: dict[str, EnvSpec] = {
             env_id="fo_envs/CableFailureRecovery-v0",
             entry_point="fo_envs.envs.cdpr.env:CableFailureRecoveryEnv",
             max_episode_steps=8000,  # 4 s at dt_c = 0.5 ms (cable 1 breaks at 0.25 s)
-            listed_controllers=("nmpc", "apd"),
-            listed_default_controller="nmpc",
             paper="cdpr-cable-failure-emergency-nmpc (Boumann & Bruckmann 2022)",
             scenario="cdpr",
         ),

@@ -35,8 +35,9 @@ class Param:
     (a whole number, not a bool), ``bool`` or ``str``. ``shape`` is None (a scalar), ``n`` (a
     sequence of exactly n values) or ``PER_ACTUATOR`` (a scalar or one value per actuator). The
     bounds ``gt``, ``ge``, ``lt``, ``le``, ``ne`` hold for every value; ``choices`` lists the only
-    values allowed; ``optional`` allows None (``meaning`` says what None does). Any other class
-    (e.g. ``collections.abc.Callable``, ``Mapping``) takes any instance of it, as given; the
+    values allowed; ``optional`` allows None (``meaning`` says what None does). A tuple of types
+    (e.g. ``(int, str)``) takes only ``choices``, each of one of those types (no bools). Any other
+    class (e.g. ``collections.abc.Callable``, ``Mapping``) takes any instance of it, as given; the
     scenario's ``_scenario_check`` checks its content."""
 
     name: str
@@ -79,7 +80,8 @@ class Param:
         return text + (", or None" if self.optional else "")
 
     def type_name(self) -> str:
-        base = self.type.__name__
+        base = (" | ".join(t.__name__ for t in self.type) if isinstance(self.type, tuple)
+                else self.type.__name__)
         if self.shape == PER_ACTUATOR:
             base = f"{base} | tuple[{base}, ...]"
         elif self.shape is not None:
@@ -106,6 +108,11 @@ class Param:
         return tuple(self._check_one(v, value) for v in value)
 
     def _check_one(self, v, whole):
+        if isinstance(self.type, tuple):  # a choice among values of several types: 1-4 or "random"
+            kinds = tuple(k for t in self.type for k in ((int, np.integer) if t is int else (t,)))
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, kinds):
+                raise TypeError(self._message(whole, self.allowed()))
+            return check_choice(self.name, v, self.choices)
         if self.type not in (bool, str, int, float):  # an object: a callable, a mapping...
             if not isinstance(v, self.type):
                 raise TypeError(self._message(whole, self.allowed()))

@@ -10,14 +10,21 @@ When a cable breaks its agent is terminated on that step and leaves ``agents``; 
 others go on. A crash terminates everyone; the time limit truncates everyone. ``step`` takes
 an action for every live agent and no other: a missing or unknown (or departed) agent is a
 ``ValueError`` naming both sets.
+
+Keywords and reset options are the single-agent env's (``CableFailureRecoveryEnv.params``,
+``reset_options``: none), keyword-only, checked by the same declarations; an error names the
+keyword as given and this class.
 """
 
 from __future__ import annotations
+
+import inspect
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from fo_envs.core.contract import check_keywords
 from fo_envs.core.validation import check_agent_actions
 from fo_envs.envs.cdpr.env import CableFailureRecoveryEnv
 
@@ -28,11 +35,16 @@ class CableFailureParallelEnv(ParallelEnv):
     """Four winch agents on the planar cable robot; keyword arguments go to the single-agent env."""
 
     metadata = {"name": "cable_failure_recovery_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
+    #: the single-agent env's keywords (keyword-only, same defaults)
+    __signature__ = inspect.signature(CableFailureRecoveryEnv)
 
-    def __init__(self, render_mode: str | None = None, **env_kwargs):
-        self.env = CableFailureRecoveryEnv(render_mode=render_mode, **env_kwargs)
+    def __init__(self, **env_kwargs):
+        # checked here first, so that an unknown name is reported as this class's keyword
+        check_keywords(CableFailureRecoveryEnv.params, env_kwargs, owner=type(self).__name__,
+                       n_actuators=len(AGENTS))
+        self.env = CableFailureRecoveryEnv(**env_kwargs)
         self.metadata = {**type(self).metadata, "render_fps": self.env.metadata["render_fps"]}  # 1/control_dt
-        self.render_mode = render_mode
+        self.render_mode = self.env.render_mode
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
         self._eye = np.eye(len(AGENTS), dtype=np.float32)
@@ -51,6 +63,11 @@ class CableFailureParallelEnv(ParallelEnv):
         return {a: np.concatenate([obs, self._eye[AGENTS.index(a)]]).astype(np.float32) for a in self.agents}
 
     def reset(self, seed: int | None = None, options: dict | None = None):
+        if options is not None:  # the single env's options (none), reported as this env's
+            if not isinstance(options, dict):
+                raise ValueError(f"reset options must be a dict or None, got {type(options).__name__}")
+            check_keywords(CableFailureRecoveryEnv.reset_options, options, what="reset option",
+                           owner=f"{type(self).__name__}.reset()", n_actuators=len(AGENTS))
         obs, info = self.env.reset(seed=seed, options=options)
         self.agents = list(AGENTS)
         return self._observations(obs), {a: dict(info) for a in self.agents}

@@ -2,11 +2,15 @@
 before the migration, the docs page's tables are the declarations', no hidden attribute between hooks."""
 
 import hashlib
+import inspect
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from fo_envs.core.contract import arguments_table, observation_table
 from fo_envs.envs.cdpr.env import CableFailureRecoveryEnv
 
 #: sha256 (first 16 hex digits) of each episode's observations, rewards, flags, infos (the NMPC's
@@ -64,6 +68,10 @@ BEFORE = {
     "weights": "b7ee8eb34533b94f",
     "residual_scales": "b1bec561d571d3f6",
     "crash": "02b3a389d777bdaf",
+    # recorded afterwards with the pre-contract env.py of 7edef63 loaded from git (it reproduces
+    # the hashes above): the NMPC's warm start at a break at t = 0, and an episode with no break
+    "break_at_0": "a49d01da7e3f4b37",
+    "no_break": "7d9087106fba16d5",
 }
 PAPER, BENCH = dict(duration=0.3), dict(duration=0.6)
 OPTIONS = {
@@ -92,6 +100,8 @@ OPTIONS = {
     "residual_scales": (("paper", "apd", "residual", "random", 4),
                         dict(residual_scale=(10.0, 20.0, 30.0, 40.0), **PAPER)),
     "crash": (("paper", "nmpc", "direct", "zero", 0), dict(duration=0.5)),
+    "break_at_0": (("paper", "nmpc", "residual", "random", 6), dict(break_time=0.0, duration=0.1)),
+    "no_break": (("paper", "nmpc", "residual", "random", 8), dict(break_time=3.9, duration=0.1)),
 }
 CASES = [f"{task}/{c}/{mode}/{policy}/{seed}" for task in ("paper", "benchmark") for c in ("nmpc", "apd")
          for mode in ("residual", "direct") for policy in ("classical", "random") for seed in (0, 7)]
@@ -156,6 +166,79 @@ def _case(key):
 def test_episode_is_bit_identical_to_before_the_contract(key):
     args, kw = _case(key)
     assert episode_hash(*args, **kw) == BEFORE[key]
+
+
+def test_docs_page_tables_are_the_declarations():
+    page = (Path(__file__).resolve().parents[2] / "docs" / "cdpr.md").read_text()
+    # regenerate: fo_envs.core.contract.arguments_table(CableFailureRecoveryEnv.params), and
+    # observation_table(CableFailureRecoveryEnv.obs_fields)
+    assert observation_table(CableFailureRecoveryEnv.obs_fields) in page
+    assert arguments_table(CableFailureRecoveryEnv.params) in page
+
+
+def test_no_hidden_attribute_passes_between_hooks():
+    """No hook stores a _private attribute for a later one (``_r_meas`` went from the command hook to
+    the observation, ``_in_sew_now`` from the command hook to the reward and the observation,
+    ``_last_command`` from one command to the next, ``_peak``/``_slack`` from the physics to the
+    reward and the cost): they are public, documented attributes or small methods now."""
+    # (the build keeps private constants and a cache: the hold controller, the platform's body id,
+    # the start equilibria; episode_log()'s rows are appended, never handed to a hook)
+    hooks = [fn for name, fn in vars(CableFailureRecoveryEnv).items()
+             if (name.startswith("_scenario_") and name != "_scenario_build")
+             or name in ("_actuator_command", "_advance_physics")]
+    assert len(hooks) >= 11
+    for fn in hooks:
+        assert not re.search(r"self\._\w+\s*=", inspect.getsource(fn)), fn.__name__
+    env = CableFailureRecoveryEnv(sensor_noise_std=1e-3, duration=0.3)
+    obs, _ = env.reset(seed=0)
+    for _ in range(2):
+        obs, *_ = env.step(np.zeros(4))
+    # x, y are the noisy measurement the controllers saw, not the true pose
+    assert np.array_equal(obs[:2], ((env.measured_position - env.nominal_start) / 0.5).astype(np.float32))
+    assert not np.array_equal(env.measured_position, env.robot.position())
+    assert obs[20] == float(env.in_sew()) == 1.0 and not env.failed
+    while not env.failed:
+        obs, *_ = env.step(np.zeros(4))
+    assert env.robot.broken[0] and obs[16] == 1.0  # paper: cable 1 at 0.25 s, observed at once
+
+
+def test_broken_cable_is_a_cable_number_or_random_and_nothing_else():
+    for bad in (True, 1.0, "1", None):
+        with pytest.raises(TypeError if not isinstance(bad, str) else ValueError, match="broken_cable"):
+            CableFailureRecoveryEnv(broken_cable=bad)
+    with pytest.raises(ValueError, match=r"unknown broken_cable 5; valid: 1, 2, 3, 4, 'random'"):
+        CableFailureRecoveryEnv(broken_cable=5)
+    env = CableFailureRecoveryEnv(broken_cable=np.int64(3), duration=0.01)
+    env.reset(seed=0)
+    assert env.cable == 2
+    types = {p.name: p.type_name() for p in CableFailureRecoveryEnv.params}
+    assert types["broken_cable"] == "int | str"
+
+
+@pytest.mark.parametrize(("kw", "match"), [
+    (dict(duration=1e-4), r"duration \(0.0001 s\) must last at least one control period"),
+    (dict(break_time_range=(0.1, 4.0)), r"break_time_range must satisfy 0 <= lo <= hi < duration \(4.0 s\)"),
+    (dict(break_time_range=(0.3, 0.1)), "break_time_range"),
+    (dict(break_time_range=(-0.1, 0.1)), r"break_time_range must be finite and >= 0"),
+    (dict(nmpc_horizon=2, nmpc_blocks=3), r"nmpc_blocks \(3\) must be <= nmpc_horizon \(2\)"),
+    (dict(nmpc_solver="slsqp", nmpc_horizon=20, nmpc_blocks=4), "nmpc_solver='slsqp'.*nmpc_horizon=20"),
+    (dict(start=(0.7, 0.5)), r"start \(0.7, 0.5\) m .*inside the frame"),
+    (dict(start=(0.45, 0.5), start_range=0.06), r"start_range 0.06 m\) must lie inside the frame"),
+    (dict(start=(0.1, 0.5, 0.2)), r"start must be 2 values .*got \(0.1, 0.5, 0.2\)"),
+    (dict(control_dt=5e-4, physics_dt=3e-4), "whole multiple"),
+])
+def test_relations_between_keywords_are_refused_naming_them(kw, match):
+    with pytest.raises(ValueError, match=match):
+        CableFailureRecoveryEnv(**kw)
+
+
+def test_reset_takes_no_options():
+    env = CableFailureRecoveryEnv(duration=0.01)
+    with pytest.raises(TypeError, match=r"CableFailureRecoveryEnv.reset\(\) got an unknown reset option"):
+        env.reset(seed=0, options={"start": (0.0, 0.5)})
+    with pytest.raises(ValueError, match="reset options must be a dict or None"):
+        env.reset(seed=0, options=[("start", 1)])
+    env.reset(seed=0, options={})
 
 
 if __name__ == "__main__":  # record: python tests/envs/test_cdpr_contract.py (with the old code)

@@ -9,8 +9,15 @@ from fo_envs.multiagent.cdpr import AGENTS, CableFailureParallelEnv
 
 
 def test_parallel_api():
+    """PettingZoo's ``parallel_api_test``. Its first call probes ``reset(options={"options": 1})``, an
+    option our reset refuses by design (the contract: reset options are declared, this env has none;
+    test_keywords_and_options_are_checked_...): that probe, and only it, goes to a plain reset."""
+    env = CableFailureParallelEnv(duration=0.6)
+    reset = env.reset
+    env.reset = lambda seed=None, options=None: reset(seed=seed, options=None if options == {"options": 1}
+                                                       else options)
     # 1000 cycles = 0.5 s: cable 1 breaks at 0.25 s, so its agent leaves during the test
-    parallel_api_test(CableFailureParallelEnv(duration=0.6), num_cycles=1000)
+    parallel_api_test(env, num_cycles=1000)
 
 
 def test_broken_cable_agent_leaves_and_zero_actions_match_single_agent():
@@ -70,3 +77,33 @@ def test_benchmark_task_the_drawn_cable_agent_leaves():
         assert term[leaver] and len(par.agents) == 3
         assert k == int(np.ceil(cond["break_time"] / 5e-4 - 1e-9))  # the step that ends after the break
     assert len(seen) == 3
+
+
+def test_keywords_and_options_are_checked_by_the_single_envs_declarations_naming_this_env():
+    """The parallel env takes the single env's keywords, keyword-only, through the same declarations:
+    an unknown one names CableFailureParallelEnv (and the closest spelling), a bad value names the
+    keyword as given, and reset options (none) are refused by name."""
+    import inspect
+
+    assert inspect.signature(CableFailureParallelEnv) == inspect.signature(CableFailureRecoveryEnv)
+    with pytest.raises(TypeError, match=r"CableFailureParallelEnv got an unknown keyword argument "
+                                        r"'breaktime' \(did you mean 'break_time'\?\)"):
+        CableFailureParallelEnv(breaktime=0.1)
+    with pytest.raises(TypeError):
+        CableFailureParallelEnv("rgb_array")  # keyword-only (render_mode was positional)
+    for kw, err, match in ((dict(duration=float("nan")), ValueError, "duration must be finite and > 0 s"),
+                           (dict(residual_scale=(1.0, 2.0)), ValueError, "residual_scale must be 4 values"),
+                           (dict(broken_cable=True), TypeError, "broken_cable must be 1, 2, 3, 4, 'random'"),
+                           (dict(render_mode="human"), ValueError, "unknown render_mode 'human'"),
+                           (dict(nmpc_horizon=2, nmpc_blocks=3), ValueError, "nmpc_blocks .* nmpc_horizon")):
+        with pytest.raises(err, match=match):
+            CableFailureParallelEnv(**kw)
+    par = CableFailureParallelEnv(duration=0.01, render_mode="rgb_array")
+    assert par.render_mode == "rgb_array" and par.env.keywords.duration == 0.01
+    with pytest.raises(TypeError, match=r"CableFailureParallelEnv.reset\(\) got an unknown reset option "
+                                        r"'broken_cable'; valid: none"):
+        par.reset(seed=0, options={"broken_cable": 2})
+    with pytest.raises(ValueError, match="reset options must be a dict or None"):
+        par.reset(seed=0, options="broken_cable=2")
+    obs, _ = par.reset(seed=0, options={})
+    assert set(obs) == set(AGENTS)

@@ -6,18 +6,18 @@ import time
 
 import mujoco
 import numpy as np
-from gymnasium.utils import EzPickle
 from scipy.optimize import fsolve
 
 from fo_envs.controllers.cdpr import GRAVITY, ApdGains, AugmentedPD, statically_feasible, structure_matrix
 from fo_envs.controllers.nmpc import EmergencyNmpc, NmpcSettings
-from fo_envs.core.controlled_env import ControlledEnv
+from fo_envs.core.contract import ObsField, Param, ScenarioSetup
+from fo_envs.core.controlled_env import SHARED, ControlledEnv
 from fo_envs.core.metrics import EpisodeMetrics, settling_time
-from fo_envs.core.validation import check_choice, check_time_steps
-from fo_envs.envs.cdpr.model import CableRobot, CdprParams, SimParams
+from fo_envs.envs.cdpr.model import FRAME, CableRobot, CdprParams, SimParams
 from fo_envs.envs.cdpr.workspace import static_workspace
 
 CONTROLLERS = ("nmpc", "apd")
+_CABLES = (1, 2, 3, 4)
 #: the platform is "at rest" once its speed stays below this (m/s)
 REST_SPEED = 0.01
 
@@ -70,8 +70,10 @@ def hold_equilibrium(robot: CableRobot, apd: AugmentedPD, r_des,
     return r, theta, f_d
 
 
-class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
+class CableFailureRecoveryEnv(ControlledEnv):
     """Planar 4-cable robot (Boumann & Bruckmann 2022): a cable breaks, stop the platform safely.
+
+    ## Description
 
     The default episode is the paper's case (Sections 5.2-5.4): the platform (1 kg) is held
     by the augmented PD at r_p = [-0.35, 0.65] m, cable 1 (top left) breaks at 0.25 s and
@@ -80,6 +82,36 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
     - ``"nmpc"`` (default): the APD until the failure, then the emergency NMPC (eqs. 12-18)
       over the three remaining cables, with ideal failure detection and pose measurement;
     - ``"apd"``: the APD throughout, with no emergency strategy (it crashes, Section 5.2).
+
+    ## Action Space
+
+    ``Box(-1, 1, (4,), float32)``: the commanded cable forces f_D,i (N), i = 1..4; the drives
+    get tau_D = f_D r_d.
+
+    | i | command | residual mode: added | direct mode |
+    |---|---|---|---|
+    | 0-3 | f_D,1..4 (N) | ``residual_scale a_i`` (20 N) | ``command_scale a_i`` (150 N) |
+
+    The command is then clipped to [0, f_max]; after the failure, in ``"nmpc"`` mode the
+    broken cable's drive gets no torque (the emergency controller knows of the failure).
+
+    ## Observation Space
+
+    ``Box(-inf, inf, (24,), float32)``, each entry divided by its scale (``obs_fields``):
+
+    [[OBSERVATION]]
+
+    ``measured_position`` is the pose (m) the controllers measured at the latest sample (with
+    ``sensor_noise_std``): the observation's x, y and the SEW test use it.
+
+    ## Rewards
+
+    Per control step dt = 0.5 ms: ``motion = -(|v| / 1 m/s)^2 dt`` after the failure (bring the
+    platform to rest quickly), ``outside = -outside_penalty dt`` while r_p is outside the
+    post-failure workspace, ``slack = -slack_penalty (share of intact cables slack) dt``,
+    ``force_peak = -force_penalty sum_i max(0, peak f_i / f_max - 1) dt`` (peaks over the physics
+    steps), ``effort = -effort_weight sum_i (u_i / f_max)^2 dt`` and ``crash = -crash_penalty``
+    once. They sum to the reward (``info["reward_terms"]``).
 
     ## Starting State
 
@@ -90,170 +122,182 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
     x in [-0.35, 0.35] m, y in [0.45, 0.75] m inside the pre-failure SEW (3 cm from its border),
     the broken cable uniform in 1-4, the break time uniform in [0.05, 0.5] s and the platform's
     true mass (with its payload) uniform in [0.8, 1.5] kg; the controllers keep their model's
-    1 kg. None of it is observed (the broken cable only once it has broken).
+    1 kg. None of it is observed (the broken cable only once it has broken). The episode's
+    conditions are ``r_des`` (the held pose), ``cable`` (0-based), ``t_break`` and ``plant_mass``.
+    ``reset`` takes no options. A start the APD cannot hold raises ``ValueError`` at reset.
 
     ## Episode End
 
     Terminated on a crash (the platform touches the frame: ground, walls or top) or a
     divergence; truncated after ``duration`` (4 s, 8000 steps).
 
-    ## Arguments (beyond the paper's and the reward's keywords, docs/cdpr.md)
-
-    ``task`` ("paper", "benchmark"), ``action_delay`` (control periods, 0), ``sensor_noise_std``
-    (m, 0: Gaussian noise on what the controllers measure: the APD's cable lengths from the drum
-    angles and the NMPC's platform pose, also the observation's x, y).
-
     ## Cost (``info["cost"]``, ``info["cost_terms"]``)
 
     Per step, each 0 or 1: ``crash``, ``slack`` (an intact cable at zero force), ``force_limit``
     (a measured cable force above f_max = 150 N).
 
-    ## Action space (Box(-1, 1, (4,)))
+    ## Arguments
 
-    The commanded cable forces f_D,i (N), i = 1..4; the drives get tau_D = f_D r_d.
+    Keyword-only (``env.keywords`` holds them as checked; a bad one raises ``ValueError`` or
+    ``TypeError`` naming it at construction, and so do a ``duration`` shorter than one control
+    period, a ``break_time_range`` not within [0, duration), ``nmpc_blocks > nmpc_horizon``,
+    ``nmpc_solver="slsqp"`` with ``nmpc_horizon > 1`` and a ``start`` (with ``start_range``)
+    not inside the frame):
 
-    | i | command | residual mode: added | direct mode |
-    |---|---|---|---|
-    | 0-3 | f_D,1..4 (N) | ``residual_scale a_i`` (20 N) | ``command_scale a_i`` (150 N) |
-
-    The command is then clipped to [0, f_max]; after the failure, in ``"nmpc"`` mode the
-    broken cable's drive gets no torque (the emergency controller knows of the failure).
-
-    ## Observation space (Box(-inf, inf, (24,)), float32)
-
-    | i | name | meaning | scale |
-    |---|---|---|---|
-    | 0-1 | x, y | platform position r_p minus the start pose | / 0.5 m |
-    | 2-3 | vx, vy | platform velocity | / 1 m/s |
-    | 4-7 | f_1..f_4 | measured cable forces (last physics step) | / f_max |
-    | 8-11 | dtheta_1..4 | drum velocities | / 50 rad/s |
-    | 12-15 | fc_1..fc_4 | the classical command f_D | / f_max |
-    | 16-19 | broken_1..4 | 1 for a broken cable (ideal failure detection) | 1 |
-    | 20 | in_sew | 1 if r_p is in the current static equilibrium workspace | 1 |
-    | 21 | since_break | time since the failure (0 before) | / 1 s |
-    | 22 | speed | platform speed | / 1 m/s |
-    | 23 | phase | t / duration | 1 |
-
-    ## Reward (per control step dt = 0.5 ms)
-
-    ``motion = -(|v| / 1 m/s)^2 dt`` after the failure (bring the platform to rest quickly),
-    ``outside = -outside_penalty dt`` while r_p is outside the post-failure workspace,
-    ``slack = -slack_penalty (share of intact cables slack) dt``, ``force_peak =
-    -force_penalty sum_i max(0, peak f_i / f_max - 1) dt`` (peaks over the physics steps),
-    ``effort = -effort_weight sum_i (u_i / f_max)^2 dt`` and ``crash = -crash_penalty`` once.
+    [[ARGUMENTS]]
 
     ## Version History
 
     * v0: initial version; task, action_delay, sensor_noise_std and info['cost'] added; the
       default (paper) episode is unchanged.
+    * v0: on the scenario contract (issue 15): keywords are keyword-only and all checked at
+      construction (types, NaN, inf, bounds, lengths; a ``start_range`` box that leaves the frame);
+      ``reset`` refuses options. Every episode is bit-identical (tests/envs/test_cdpr_contract.py).
     """
 
-    def __init__(
-        self,
-        controller: str = "nmpc",
-        action_mode: str = "residual",
-        start=(-0.35, 0.65),
-        start_range: float = 0.0,
-        break_time: float = 0.25,
-        break_time_range=None,
-        broken_cable=1,
-        duration: float = 4.0,
-        nmpc_horizon: int = 1,
-        nmpc_blocks: int = 1,
-        nmpc_w_static: float = 0.0,
-        nmpc_w_target: float = 0.0,
-        nmpc_solver: str = "daqp",
-        nmpc_max_iter: int = 1000,
-        apd_structure_at: str = "desired",
-        apd_on_infeasible: str = "zero",
-        drum_viscous_friction: float = 0.05,
-        damper_may_push: bool = False,
-        control_dt: float = 5e-4,
-        physics_dt: float = 1.0 / 16000.0,
-        residual_scale=20.0,
-        command_scale=150.0,
-        effort_weight: float = 0.01,
-        outside_penalty: float = 1.0,
-        slack_penalty: float = 1.0,
-        force_penalty: float = 100.0,
-        crash_penalty: float = 10.0,
-        render_mode: str | None = None,
-        sensor_noise_std: float = 0.0,
-        task: str = "paper",
-        action_delay: int = 0,
-    ):
-        EzPickle.__init__(
-            self, controller, action_mode, start, start_range, break_time, break_time_range,
-            broken_cable, duration, nmpc_horizon, nmpc_blocks, nmpc_w_static, nmpc_w_target,
-            nmpc_solver, nmpc_max_iter, apd_structure_at, apd_on_infeasible, drum_viscous_friction,
-            damper_may_push, control_dt, physics_dt,
-            residual_scale, command_scale, effort_weight, outside_penalty, slack_penalty,
-            force_penalty, crash_penalty, render_mode, sensor_noise_std, task, action_delay,
-        )
-        # first: the model and the controller divide by the time steps
-        check_time_steps(control_dt, physics_dt)
-        check_choice("controller", controller, CONTROLLERS)
-        for name, v in (("start_range", start_range), ("effort_weight", effort_weight),
-                        ("outside_penalty", outside_penalty), ("slack_penalty", slack_penalty),
-                        ("force_penalty", force_penalty), ("crash_penalty", crash_penalty),
-                        ("break_time", break_time), ("sensor_noise_std", sensor_noise_std)):
-            if not np.isfinite(v) or v < 0:
-                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
-        if not np.isfinite(duration) or duration <= 0:
-            raise ValueError(f"duration must be finite and > 0, got {duration!r}")
-        if break_time_range is not None:
-            lo, hi = (float(b) for b in break_time_range)
-            if not (0 <= lo <= hi < duration):
-                raise ValueError(
-                    f"break_time_range must satisfy 0 <= lo <= hi < duration, got {break_time_range}")
-        check_choice("broken_cable", broken_cable, (1, 2, 3, 4, "random"))
-        self.controller_name = controller
-        self.params = CdprParams(mu_viscous=float(drum_viscous_friction),
-                                 damper_may_push=bool(damper_may_push))
-        self.robot = CableRobot(self.params, SimParams(physics_dt=physics_dt), start=start)
-        self.mj_model, self.mj_data = self.robot.model, self.robot.data
-        p = self.params
-        self.nominal_start = np.asarray(start, dtype=float)
-        self.start_range = float(start_range)
-        self.break_time, self.break_time_range = float(break_time), break_time_range
-        self.broken_cable_choice = broken_cable
-        self.duration = float(duration)
+    controllers = CONTROLLERS
+    default_controller = "nmpc"
+    command_names = ("f_D1", "f_D2", "f_D3", "f_D4")
+    obs_fields = (
+        ObsField("x", "m", "0.5 m", "platform position r_p minus the start pose, as measured"),
+        ObsField("y", "m", "0.5 m", "platform position r_p minus the start pose, as measured"),
+        ObsField("vx", "m/s", "1 m/s", "platform velocity"),
+        ObsField("vy", "m/s", "1 m/s", "platform velocity"),
+        *(ObsField(f"f_{i}", "N", "f_max", f"measured force of cable {i} (last physics step)")
+          for i in _CABLES),
+        *(ObsField(f"dtheta_{i}", "rad/s", "50 rad/s", f"drum {i} velocity (> 0 unwinds)") for i in _CABLES),
+        *(ObsField(f"fc_{i}", "N", "f_max", f"the classical command f_D,{i}") for i in _CABLES),
+        *(ObsField(f"broken_{i}", "1", "1", f"1 once cable {i} has broken (ideal failure detection)")
+          for i in _CABLES),
+        ObsField("in_sew", "1", "1", "1 if the measured r_p is in the current static equilibrium workspace"),
+        ObsField("since_break", "s", "1 s", "time since the failure (0 before)"),
+        ObsField("speed", "m/s", "1 m/s", "platform speed"),
+        ObsField("phase", "1", "1", "t / duration"),
+    )
+    scenario_params = (
+        Param("start", float, (-0.35, 0.65), "r_D, the pose the APD holds before the failure (paper task)",
+              unit="m", shape=2),
+        Param("start_range", float, 0.0, "half-width of the box around ``start`` the start is drawn "
+              "from, uniformly, at each reset (paper task); 0: ``start``", unit="m", ge=0),
+        Param("break_time", float, 0.25, "when the cable breaks (paper task; past ``duration``: never)",
+              unit="s", ge=0),
+        Param("break_time_range", float, None, "(lo, hi): the break time drawn uniformly at each reset "
+              "(paper task), 0 <= lo <= hi < duration; None: ``break_time``", unit="s", shape=2, ge=0,
+              optional=True),
+        Param("broken_cable", (int, str), 1, "the cable that breaks (paper task), 1 is top left; "
+              "`random`: drawn at each reset", choices=(1, 2, 3, 4, "random")),
+        Param("duration", float, 4.0, "episode length", unit="s", gt=0),
+        Param("nmpc_horizon", int, 1, "n_p, the NMPC's prediction horizon (the paper's: 1)",
+              unit="control steps", ge=1),
+        Param("nmpc_blocks", int, 1, "n_c, the force moves over the horizon, <= nmpc_horizon", ge=1),
+        Param("nmpc_w_static", float, 0.0, "terminal static-equilibrium weight (nmpc_horizon > 1 only)",
+              unit="1/N^2", ge=0),
+        Param("nmpc_w_target", float, 0.0, "terminal weight on the distance to the nearest pose in the "
+              "post-failure SEW (nmpc_horizon > 1 only)", unit="1/m^2", ge=0),
+        Param("nmpc_solver", str, "daqp", "`daqp`: the exact QP; `slsqp`: SciPy's SLSQP, the fmincon "
+              "stand-in (nmpc_horizon 1 only)", choices=("daqp", "slsqp")),
+        Param("nmpc_max_iter", int, 1000, "SLSQP's iteration limit (Section 5.5 limits fmincon to 10)",
+              ge=1),
+        Param("apd_structure_at", str, "desired", "the pose the APD's structure matrix A^T is evaluated at: "
+              "`desired` (the paper's: the APD measures no pose) or the true pose",
+              choices=("desired", "measured")),
+        Param("apd_on_infeasible", str, "zero", "the APD when its force distribution fails: `zero` "
+              "torque from then on (the paper's), or `clip` to [f_min, f_max]", choices=("zero", "clip")),
+        Param("drum_viscous_friction", float, 0.05, "mu_c, the drums' viscous friction",
+              unit="N m s/rad", ge=0),
+        Param("damper_may_push", bool, False, "f = k dl + d dl' whenever the cable is stretched, so the "
+              "damper can push (a sensitivity option); False: eq. 6, a cable never pushes"),
+        SHARED["control_dt"].replace(default=5e-4, meaning="dt_c, the controllers' sampling period, "
+                                     "one env step"),
+        SHARED["physics_dt"].replace(default=1.0 / 16000.0),
+        SHARED["residual_scale"].replace(default=20.0, unit="N",
+                                         meaning="cable force added per unit of residual action"),
+        SHARED["command_scale"].replace(default=150.0, unit="N",
+                                        meaning="cable force per unit of direct action"),
+        SHARED["effort_weight"].replace(default=0.01),
+        Param("outside_penalty", float, 1.0, "penalty per second outside the post-failure SEW, "
+              "after the failure", unit="1/s", ge=0),
+        Param("slack_penalty", float, 1.0, "weight of the slack term: the share of intact cables slack "
+              "over the step, per second", unit="1/s", ge=0),
+        Param("force_penalty", float, 100.0, "weight of the force_peak term: sum_i max(0, peak f_i / "
+              "f_max - 1), per second", unit="1/s", ge=0),
+        Param("crash_penalty", float, 10.0, "penalty on the crash (once)", ge=0),
+        SHARED["sensor_noise_std"].replace(unit="m", meaning="Gaussian noise on what the controllers "
+                                           "measure: the APD's cable lengths, the NMPC's pose (and the "
+                                           "observed x, y)"),
+    )
+
+    # ---- construction (ControlledEnv.__init__ calls these, in this order) ----------------------
+    def _scenario_check(self, kw) -> None:
+        if round(kw.duration / kw.control_dt) < 1:
+            raise ValueError(f"duration ({kw.duration} s) must last at least one control period "
+                             f"(control_dt = {kw.control_dt} s)")
+        if kw.break_time_range is not None:
+            lo, hi = kw.break_time_range
+            if not lo <= hi < kw.duration:
+                raise ValueError(f"break_time_range must satisfy 0 <= lo <= hi < duration "
+                                 f"({kw.duration} s), got {kw.break_time_range!r}")
+        if kw.nmpc_blocks > kw.nmpc_horizon:
+            raise ValueError(f"nmpc_blocks ({kw.nmpc_blocks}) must be <= nmpc_horizon ({kw.nmpc_horizon})")
+        if kw.nmpc_solver == "slsqp" and kw.nmpc_horizon != 1:
+            raise ValueError(f"nmpc_solver='slsqp' solves only the paper's nmpc_horizon=1 problem, "
+                             f"got nmpc_horizon={kw.nmpc_horizon}; use nmpc_solver='daqp'")
+        x0, x1, y0, y1 = FRAME
+        (x, y), h = kw.start, kw.start_range
+        if not (x0 < x - h and x + h < x1 and y0 < y - h and y + h < y1):
+            raise ValueError(f"start {kw.start!r} m (+- start_range {h} m) must lie inside the frame "
+                             f"x in ({x0}, {x1}), y in ({y0}, {y1})")
+
+    def _scenario_build(self, kw) -> ScenarioSetup:
+        p = CdprParams(mu_viscous=kw.drum_viscous_friction, damper_may_push=kw.damper_may_push)
+        self.robot = CableRobot(p, SimParams(physics_dt=kw.physics_dt), start=kw.start)
+        self.nominal_start = np.asarray(kw.start, dtype=float)
+        self.start_range = kw.start_range
+        self.break_time, self.break_time_range = kw.break_time, kw.break_time_range
+        self.broken_cable_choice = kw.broken_cable
+        self.duration = kw.duration
         self.apd = AugmentedPD(p.anchor_matrix, p.mass, p.f_min, p.f_max, ApdGains(),
-                               structure_at=apd_structure_at, on_infeasible=apd_on_infeasible)
+                               structure_at=kw.apd_structure_at, on_infeasible=kw.apd_on_infeasible)
         self._apd_hold = AugmentedPD(p.anchor_matrix, p.mass, p.f_min, p.f_max, ApdGains(),
-                                     structure_at=apd_structure_at, on_infeasible="clip")
+                                     structure_at=kw.apd_structure_at, on_infeasible="clip")
         self.nmpc = EmergencyNmpc(p.anchor_matrix, p.mass, NmpcSettings(
-            dt=control_dt, f_min=p.f_min, f_max=p.f_max, horizon=int(nmpc_horizon),
-            n_blocks=int(nmpc_blocks), w_static=float(nmpc_w_static), w_target=float(nmpc_w_target),
-            solver=nmpc_solver, max_iter=int(nmpc_max_iter)))
-        self.effort_weight, self.outside_penalty = float(effort_weight), float(outside_penalty)
-        self.slack_penalty, self.force_penalty = float(slack_penalty), float(force_penalty)
-        self.crash_penalty = float(crash_penalty)
-        self.sensor_noise_std = float(sensor_noise_std)
-        self._platform_body = self.mj_model.body("platform").id
+            dt=kw.control_dt, f_min=p.f_min, f_max=p.f_max, horizon=kw.nmpc_horizon,
+            n_blocks=kw.nmpc_blocks, w_static=kw.nmpc_w_static, w_target=kw.nmpc_w_target,
+            solver=kw.nmpc_solver, max_iter=kw.nmpc_max_iter))
+        self.outside_penalty, self.slack_penalty = kw.outside_penalty, kw.slack_penalty
+        self.force_penalty, self.crash_penalty = kw.force_penalty, kw.crash_penalty
+        self._platform_body = self.robot.model.body("platform").id
         self.plant_mass = p.mass
         self.workspace_pre = static_workspace(p)
-        obs_names = ("x", "y", "vx", "vy", "f_1", "f_2", "f_3", "f_4", "dtheta_1", "dtheta_2",
-                     "dtheta_3", "dtheta_4", "fc_1", "fc_2", "fc_3", "fc_4", "broken_1", "broken_2",
-                     "broken_3", "broken_4", "in_sew", "since_break", "speed", "phase")
-        self._setup(
-            control_dt=control_dt, physics_dt=physics_dt, n_steps=int(round(duration / control_dt)),
-            action_mode=action_mode, command_names=("f_D1", "f_D2", "f_D3", "f_D4"),
-            residual_scale=residual_scale, command_scale=command_scale, command_limit=None,
-            obs_names=obs_names, render_mode=render_mode, task=task, action_delay=action_delay,
-        )
-        self._f_scale = p.f_max
-        self._reset_buffers()
+        #: the platform pose (m) the controllers measured at the latest sample (with the sensor
+        #: noise): the NMPC's input, observed as x, y, and what the SEW test reads
+        self.measured_position = self.nominal_start.copy()
+        #: f_D (N) at the start's hold (the APD's closed-loop equilibrium): the drives' torque at
+        #: t = 0, and the NMPC's warm start if the cable breaks at t = 0
+        self.hold_forces = np.zeros(4)
         self._hold_cache: dict = {}
+        self._reset_buffers()
+        return ScenarioSetup(
+            model=self.robot.model, data=self.robot.data, n_steps=int(round(kw.duration / kw.control_dt)),
+            residual_scale=kw.residual_scale, command_scale=kw.command_scale, command_limit=None,
+            obs_scales={"0.5 m": 0.5, "1 m/s": 1.0, "f_max": p.f_max, "50 rad/s": 50.0, "1 s": 1.0, "1": 1.0},
+        )
 
     def _reset_buffers(self) -> None:
-        self.metrics = EpisodeMetrics(self.control_dt, ("vx", "vy"), ("f_D1", "f_D2", "f_D3", "f_D4"))
-        self._log: list[np.ndarray] = []  # t, x, y, vx, vy, peak f (4), slack steps (4), theta' (4)
-        self._solve_ns: list[int] = []
-        self._peak = np.zeros(4)
-        self._slack = np.zeros(4)
+        self.metrics = EpisodeMetrics(self.keywords.control_dt, ("vx", "vy"), self.command_names)
+        self._log: list[np.ndarray] = []  # episode_log()'s rows: t, r, v, peak f, slack, theta', theta, f
+        #: the NMPC's wall-clock time per cycle (ns, ``perf_counter_ns``), this episode
+        self.solve_times_ns: list[int] = []
+        #: over the latest control step, per cable: the peak measured force (N) and the number of
+        #: physics steps at zero force (``CableRobot.advance``); the reward and the cost read them
+        self.peak_forces = np.zeros(4)
+        self.slack_steps = np.zeros(4)
         self.crash_time = float("nan")
-        self.failed = False
+
+    @property
+    def failed(self) -> bool:
+        """Whether a cable has broken in this episode (the cable model's state)."""
+        return bool(self.robot.broken.any())
 
     # ---- episode setup -----------------------------------------------------------
     def _scenario_sample_task(self, rng: np.random.Generator) -> dict:
@@ -289,10 +333,10 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
                             else self.break_time)
             self.cable = (int(rng.integers(0, 4)) if self.broken_cable_choice == "random"
                           else int(self.broken_cable_choice) - 1)
-            self.plant_mass = self.params.mass
+            self.plant_mass = self.robot.params.mass
         # the plant's mass (a payload) is set on every reset, so the paper task gets m_p back
         self.mj_model.body_mass[self._platform_body] = self.plant_mass
-        self.workspace_post = static_workspace(self.params, broken=(self.cable,))
+        self.workspace_post = static_workspace(self.robot.params, broken=(self.cable,))
         self.r_des = start
         self.robot.repair()  # the last episode's broken cable must not enter the new equilibrium
         self.robot.set_start(start)
@@ -303,11 +347,11 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
             if key not in self._hold_cache:
                 self._hold_cache[key] = hold_equilibrium(self.robot, self._apd_hold, start)
             r0, theta0, f0 = self._hold_cache[key]
-        self.robot.set_state(r0, theta=theta0, torque=f0 * self.params.r_drum)
+        self.robot.set_state(r0, theta=theta0, torque=f0 * self.robot.params.r_drum)
         self.apd.reset()
         self.nmpc.reset()
         self._reset_buffers()
-        self._last_command = f0.copy()
+        self.hold_forces = f0.copy()
 
     # ---- control ------------------------------------------------------------------
     def _scenario_classical_command(self) -> np.ndarray:
@@ -315,20 +359,21 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
         rob = self.robot
         if not self.failed and t >= self.t_break - 1e-12:
             rob.break_cable(self.cable)  # the cable model's output becomes zero (Section 5.2)
-            self.failed = True
             if self.controller_name == "nmpc":
                 keep = [i for i in range(4) if i != self.cable]
                 target = (self.workspace_post.nearest_inside(rob.position())
                           if self.nmpc.settings.horizon > 1 else None)
-                self.nmpc.start(keep, self._last_command[keep], target=target)
+                # warm start: the APD's last command (the hold's if the cable breaks at t = 0)
+                last = self.classical_command if t > 0 else self.hold_forces
+                self.nmpc.start(keep, last[keep], target=target)
         r_meas = rob.data.qpos[0:2].copy()  # the pose measurement (Section 5.3: ideal by default)
         if self.sensor_noise_std > 0:
             r_meas += self.np_random.normal(0.0, self.sensor_noise_std, 2)
-        self._r_meas = r_meas
+        self.measured_position = r_meas
         if self.failed and self.controller_name == "nmpc":
             t0 = time.perf_counter_ns()
             fs = self.nmpc.command(r_meas, rob.data.qvel[0:2])
-            self._solve_ns.append(time.perf_counter_ns() - t0)
+            self.solve_times_ns.append(time.perf_counter_ns() - t0)
             f = np.zeros(4)
             f[self.nmpc.active] = fs
         else:
@@ -337,44 +382,44 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
                 l_meas = l_meas + self.np_random.normal(0.0, self.sensor_noise_std, 4)
             zero = np.zeros(4)
             f = self.apd.command(l_meas, ld_meas, self.r_des, rob.l_free0, zero, r_meas=r_meas, t=t)
-        self._last_command = f
-        ws = self.workspace_post if self.failed else self.workspace_pre
-        self._in_sew_now = ws.contains(r_meas)  # for this step's reward and observation
         return f
 
     def _actuator_command(self, command: np.ndarray) -> np.ndarray:
         """Cable forces clipped to [0, f_max] (N); the broken drive idles under the NMPC."""
-        f = np.clip(command, 0.0, self.params.f_max)
-        if self.failed and self.controller_name == "nmpc":
-            f[self.cable] = 0.0
+        f = np.clip(command, 0.0, self.robot.params.f_max)
+        if self.controller_name == "nmpc":
+            f[self.robot.broken] = 0.0
         return f
 
     def _advance_physics(self, u: np.ndarray, t0: float) -> None:
         self._scenario_record(u, t0)
-        self._peak, self._slack, crashed = self.robot.advance(u * self.params.r_drum, self.n_substeps)
+        self.peak_forces, self.slack_steps, crashed = self.robot.advance(u * self.robot.params.r_drum,
+                                                                         self.n_substeps)
         if crashed and not np.isfinite(self.crash_time):
             self.crash_time = t0 + self.control_dt
         rob = self.robot
         d = rob.data
-        self._log.append(np.concatenate([[t0 + self.control_dt], d.qpos[0:2], d.qvel[0:2], self._peak,
-                                         self._slack, d.qvel[2:6], d.qpos[2:6], rob.forces]))
+        self._log.append(np.concatenate([[t0 + self.control_dt], d.qpos[0:2], d.qvel[0:2], self.peak_forces,
+                                         self.slack_steps, d.qvel[2:6], d.qpos[2:6], rob.forces]))
 
     # ---- task ---------------------------------------------------------------------
-    def _in_sew(self) -> bool:
-        """Whether the platform is in the current SEW (evaluated with the classical command)."""
-        return self._in_sew_now
+    def in_sew(self) -> bool:
+        """Whether the measured pose is in the current SEW (the pre-failure one, then the post-failure)."""
+        ws = self.workspace_post if self.failed else self.workspace_pre
+        return ws.contains(self.measured_position)
 
-    def _scenario_observation(self) -> np.ndarray:
+    def _scenario_obs_values(self) -> dict[str, float]:
         rob = self.robot
         d = rob.data
         v = d.qvel[0:2]
-        raw = np.concatenate([
-            (self._r_meas - self.nominal_start) / 0.5, v, rob.forces / self._f_scale,
-            d.qvel[2:6] / 50.0, self.classical_command / self._f_scale, rob.broken.astype(float),
-            [float(self._in_sew()), max(0.0, self.time - self.t_break) if self.failed else 0.0,
-             float(np.hypot(v[0], v[1])), self.time / self.duration],
-        ])
-        return raw.astype(np.float32)
+        x, y = self.measured_position - self.nominal_start
+        out = {"x": x, "y": y, "vx": v[0], "vy": v[1], "in_sew": float(self.in_sew()),
+               "since_break": max(0.0, self.time - self.t_break) if self.failed else 0.0,
+               "speed": float(np.hypot(v[0], v[1])), "phase": self.time / self.duration}
+        for i in range(4):
+            out.update({f"f_{i + 1}": rob.forces[i], f"dtheta_{i + 1}": d.qvel[2 + i],
+                        f"fc_{i + 1}": self.classical_command[i], f"broken_{i + 1}": float(rob.broken[i])})
+        return out
 
     def _scenario_record(self, command: np.ndarray, t: float) -> None:
         self.metrics.add(t, self.robot.data.qvel[0:2], command)
@@ -383,13 +428,14 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
         dt = self.control_dt
         v = self.robot.data.qvel[0:2]
         intact = ~self.robot.broken
-        f_max = self.params.f_max
+        f_max = self.robot.params.f_max
+        peak = self.peak_forces
         return {
             "motion": -float(v @ v) * dt if self.failed else 0.0,
-            "outside": -self.outside_penalty * dt if (self.failed and not self._in_sew()) else 0.0,
-            "slack": float(-self.slack_penalty * float(self._slack[intact].sum())
+            "outside": -self.outside_penalty * dt if (self.failed and not self.in_sew()) else 0.0,
+            "slack": float(-self.slack_penalty * float(self.slack_steps[intact].sum())
                            / (self.n_substeps * intact.sum()) * dt),
-            "force_peak": -self.force_penalty * float(np.maximum(self._peak / f_max - 1.0, 0.0).sum()) * dt,
+            "force_peak": -self.force_penalty * float(np.maximum(peak / f_max - 1.0, 0.0).sum()) * dt,
             "effort": -self.effort_weight * float(((command / f_max) ** 2).sum()) * dt,
             "crash": -self.crash_penalty if self.robot.crashed else 0.0,
         }
@@ -405,8 +451,8 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
         cables 3 and 4 go slack, impulses 20 N and 50 N over f_max)."""
         intact = ~self.robot.broken
         return {"crash": float(self.robot.crashed),
-                "slack": float(bool(np.any(self._slack[intact] > 0))),
-                "force_limit": float(bool(np.any(self._peak > self.params.f_max)))}
+                "slack": float(bool(np.any(self.slack_steps[intact] > 0))),
+                "force_limit": float(bool(np.any(self.peak_forces > self.robot.params.f_max)))}
 
     def _scenario_info(self) -> dict:
         return {"crash": bool(self.robot.crashed), "failed": self.failed,
@@ -423,6 +469,7 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
                 "command": u}
 
     def _scenario_metrics(self) -> dict:
+        p = self.robot.params
         out = self.metrics.summary()
         lg = self.episode_log()
         t, r, v = lg["t"], lg["r"], lg["v"]
@@ -438,7 +485,7 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
         for i in range(4):
             out[f"f_peak_{i + 1}"] = float(lg["f_peak"][post, i].max()) if post.any() else 0.0
             out[f"slack_time_{i + 1}"] = float(lg["slack"][:, i].sum() * self.physics_dt)
-        out["f_peak_over_fmax"] = max(0.0, max(out[f"f_peak_{i + 1}"] for i in range(4)) - self.params.f_max)
+        out["f_peak_over_fmax"] = max(0.0, max(out[f"f_peak_{i + 1}"] for i in range(4)) - p.f_max)
         for k, name in ((0, "vx"), (1, "vy")):
             out[f"{name}_max"] = float(v[post, k].max()) if post.any() else 0.0
             out[f"{name}_min"] = float(v[post, k].min()) if post.any() else 0.0
@@ -450,11 +497,11 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
         ws = self.workspace_post if self.failed else self.workspace_pre
         out["final_in_sew"] = float(ws.contains(end))  # the paper's closed-form SEW (conservative)
         keep = [i for i in range(4) if not self.robot.broken[i]]
-        at = structure_matrix(self.params.anchor_matrix[:, keep], end)
+        at = structure_matrix(p.anchor_matrix[:, keep], end)
         out["final_statically_feasible"] = float(  # the exact test: some forces in the box hold it
-            statically_feasible(at, -self.plant_mass * GRAVITY, self.params.f_min, self.params.f_max))
+            statically_feasible(at, -self.plant_mass * GRAVITY, p.f_min, p.f_max))
         out["apd_fault_time"] = self.apd.fault_time
-        ns = np.array(self._solve_ns, dtype=float) * 1e-3
+        ns = np.array(self.solve_times_ns, dtype=float) * 1e-3
         out["solve_time_mean_us"] = float(ns.mean()) if ns.size else float("nan")
         out["solve_time_p99_us"] = float(np.percentile(ns, 99)) if ns.size else float("nan")
         out["solve_time_max_us"] = float(ns.max()) if ns.size else float("nan")
@@ -475,7 +522,7 @@ class CableFailureRecoveryEnv(ControlledEnv, EzPickle):
                 end = anchor + 0.1 * (platform - anchor) / np.linalg.norm(platform - anchor)
                 rgba = (0.9, 0.1, 0.1, 1)
             else:
-                load = min(float(rob.forces[i]) / self.params.f_max, 1.0)
+                load = min(float(rob.forces[i]) / rob.params.f_max, 1.0)
                 end = platform
                 rgba = (0.55, 0.55, 0.55, 1) if load <= 0 else (0.95 - 0.4 * load, 0.55 * (1 - load), 0.1, 1)
             self._scene_add(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, rgba, start=anchor, end=end, width=0.004)

@@ -36,16 +36,16 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from fo_envs.core.contract import PER_ACTUATOR, Param, check_keywords
+from fo_envs.core.contract import Param, check_keywords
 from fo_envs.core.validation import check_agent_actions
 from fo_envs.envs.ankle.env import PAPER_RESISTIVE_MOMENT, CableAnkleRehabEnv, Patient
 
 _DEG = np.pi / 180.0
-#: this env's own keywords (one value per patient axis x, y, z, or one for all)
+#: this env's own keywords
 OWN_PARAMS = (
     Param("patient_scale", float, (0.2, 0.5, 0.2), "the patient agent's moment per unit of action on x, "
           "y, z (frame A); 0.5 N m about y is the paper's resistive moment", unit="N m", gt=0,
-          shape=PER_ACTUATOR),
+          shape=3, broadcast=True),
     Param("patient_effort_weight", float, 0.1, "weight of the patient's effort term (not in resistive "
           "mode)", ge=0),
 )
@@ -73,20 +73,16 @@ class CableAnkleDevicePatientEnv(ParallelEnv):
                                        for p in params])
 
     def __init__(self, **kwargs):
-        owner, own_names = type(self).__name__, {p.name for p in OWN_PARAMS}
-        # an unknown name first, so that it is reported with every valid name (this env's and the
-        # single env's); then each table with its own number of values per axis or actuator
-        known = {p.name for p in self.params}
-        check_keywords(self.params, {k: v for k, v in kwargs.items() if k not in known}, owner=owner)
-        own = check_keywords(OWN_PARAMS, {k: v for k, v in kwargs.items() if k in own_names}, owner=owner,
-                             n_actuators=3)
+        # checked here first, so that an error names this class and its keywords are known names
+        kw = check_keywords(self.params, kwargs, owner=type(self).__name__,
+                            n_actuators=len(CableAnkleRehabEnv.command_names))
+        own_names = {p.name for p in OWN_PARAMS}
         env_kwargs = {"mode": "cooperative", "patient": Patient(),  # the patient agent is the muscles
                       **{k: v for k, v in kwargs.items() if k not in own_names}}
-        kw = check_keywords(ENV_PARAMS, env_kwargs, owner=owner, n_actuators=4)
         self.env = CableAnkleRehabEnv(**env_kwargs)
         mode, render_mode = kw.mode, kw.render_mode
-        scale = np.broadcast_to(np.asarray(own.patient_scale, float), (3,)).copy()
-        patient_effort_weight = own.patient_effort_weight
+        scale = np.broadcast_to(np.asarray(kw.patient_scale, float), (3,)).copy()
+        patient_effort_weight = kw.patient_effort_weight
         self.metadata = {**type(self).metadata, "render_fps": self.env.metadata["render_fps"]}  # 1/control_dt
         if mode == "resistive":  # the device plans its tensions for the prescribed resistance
             self.env.resistance_moment = np.array([0.0, PAPER_RESISTIVE_MOMENT, 0.0])

@@ -1,0 +1,166 @@
+"""VacuumGripperGrasp-v0 on the scenario contract (issue 15): every episode bit-identical to the code
+before the migration."""
+
+import hashlib
+import json
+
+import numpy as np
+import pytest
+
+from fo_envs.envs.vacuum.env import VacuumGripperGraspEnv
+
+#: steps hashed of an episode not run to its end (then the metrics so far are hashed): the box's
+#: carry takes 0.54 s (54 steps), the prism's first leg A-B 0.45-0.7 s
+PREFIX = 60
+#: key -> (task, action_mode, policy, seed, steps (None: the whole episode), keywords).
+#: policy "classical": zero residual, or u_c / command_scale in direct mode; "random": seeded uniform
+#: actions; "weak": no acceleration residual and the vacuum 10 N under the classical (the object drops)
+CASES = {
+    **{f"{task}/{am}/{pol}/{seed}": (task, am, pol, seed, PREFIX, {})
+       for task in ("paper", "benchmark") for am in ("residual", "direct")
+       for pol in ("classical", "random") for seed in (0, 7)},
+    "full/default": ("paper", "residual", "classical", 0, None, {}),
+    "full/benchmark": ("benchmark", "direct", "random", 3, None, {}),
+    "trapezoid": ("paper", "residual", "random", 1, PREFIX, dict(case="trapezoid")),
+    "trapezoid/mu": ("benchmark", "residual", "classical", 2, PREFIX, dict(case="trapezoid", mu=0.2)),
+    "sphere": ("paper", "residual", "random", 1, PREFIX, dict(case="sphere")),
+    "sphere/radius": ("benchmark", "direct", "random", 4, PREFIX, dict(case="sphere", sphere_radius=0.2)),
+    "sphere/mass": ("paper", "residual", "classical", 0, PREFIX, dict(case="sphere", mass=8.0)),
+    "prism": ("paper", "residual", "random", 1, PREFIX, dict(case="prism")),
+    "prism/1/40mm": ("benchmark", "residual", "random", 2, PREFIX,
+                     dict(case="prism", grasp_location=1, cup="40mm")),
+    "prism/2": ("paper", "direct", "classical", 0, PREFIX, dict(case="prism", grasp_location=2)),
+    "prism/4/noise": ("paper", "residual", "random", 3, PREFIX,
+                      dict(case="prism", grasp_location=4, cup="40mm", sensor_noise_std=1e-3)),
+    "full/prism/5": ("paper", "residual", "random", 0, None,
+                     dict(case="prism", grasp_location=5, duration=2.4)),
+    "cup": ("paper", "residual", "random", 5, PREFIX, dict(cup="40mm")),
+    "object": ("paper", "residual", "random", 5, PREFIX, dict(mu=0.45, mass=6.0)),
+    "theta_f": ("paper", "direct", "random", 6, None, dict(theta_f_deg=60.0, duration=0.8)),
+    "safety": ("paper", "residual", "classical", 0, PREFIX, dict(safety_factor=1.3)),
+    "clocks": ("paper", "residual", "random", 2, 90, dict(control_dt=0.005, physics_dt=0.001)),
+    "scales": ("paper", "residual", "random", 3, PREFIX, dict(residual_scale=(5.0, 3.0))),
+    "scales/direct": ("paper", "direct", "random", 3, PREFIX, dict(command_scale=(30.0, 40.0))),
+    "scales/scalar": ("benchmark", "residual", "random", 8, PREFIX, dict(residual_scale=4.0)),
+    "weights": ("paper", "residual", "random", 4, PREFIX,
+                dict(goal_weight=2.0, effort_weight=0.3, loss_penalty=50.0)),
+    "loss": ("paper", "residual", "weak", 0, None, dict(loss_penalty=30.0)),
+    "randomize": ("paper", "residual", "random", 9, PREFIX, dict(randomize_mass=0.2, randomize_mu=0.1)),
+    "randomize/benchmark": ("benchmark", "residual", "classical", 9, PREFIX, dict(randomize_mass=0.1)),
+    "noise": ("paper", "residual", "random", 2, PREFIX, dict(sensor_noise_std=1e-3)),
+    "noise/benchmark": ("benchmark", "direct", "classical", 2, PREFIX, dict(sensor_noise_std=1e-3)),
+    "delay": ("benchmark", "residual", "random", 3, PREFIX, dict(action_delay=2)),
+    "render": ("paper", "residual", "random", 0, 10, dict(render_mode="rgb_array")),
+}
+#: one benchmark env reset again and again (the target's plan cache, the controller it rebuilds):
+#: (action_mode, seeds, steps per episode, keywords)
+SEQUENCES = {
+    "sequence": ("residual", (0, 1, 2, 3, 0), 30, {}),
+    "sequence/prism": ("direct", (0, 1), 30, dict(case="prism", grasp_location=5)),
+}
+
+#: sha256 (first 16 hex digits) of each case's observations, rewards, flags, infos and metrics so far,
+#: recorded with the pre-contract env (commit 132c6ca) before any edit
+BEFORE = {
+    "paper/residual/classical/0": "22c2fa7010766ce2",
+    "paper/residual/classical/7": "22c2fa7010766ce2",
+    "paper/residual/random/0": "654832326f76103b",
+    "paper/residual/random/7": "413b8b245bf17b46",
+    "paper/direct/classical/0": "22c2fa7010766ce2",
+    "paper/direct/classical/7": "22c2fa7010766ce2",
+    "paper/direct/random/0": "6c5d2a25470611f2",
+    "paper/direct/random/7": "41bbde484bcb7a18",
+    "benchmark/residual/classical/0": "cfe796b42e31e446",
+    "benchmark/residual/classical/7": "808d6c206399530a",
+    "benchmark/residual/random/0": "123dd43bfa063203",
+    "benchmark/residual/random/7": "33eab45a5358e9b2",
+    "benchmark/direct/classical/0": "a465af310cbc3031",
+    "benchmark/direct/classical/7": "808d6c206399530a",
+    "benchmark/direct/random/0": "4d847e7cf94dd243",
+    "benchmark/direct/random/7": "a2ae188e02e80d23",
+    "full/default": "261268877a188ede",
+    "full/benchmark": "772ae4d53d1c61a3",
+    "trapezoid": "21cc01f2eeffca85",
+    "trapezoid/mu": "4f323285b6fb8e57",
+    "sphere": "3cd7bd1f3b2d28ed",
+    "sphere/radius": "e1999e42dffdbb8c",
+    "sphere/mass": "7431e4057610a325",
+    "prism": "efbdbe8fdd65878f",
+    "prism/1/40mm": "c63ac4c131731de0",
+    "prism/2": "c3c8722ef37c1644",
+    "prism/4/noise": "bdf6ba3ce84b3283",
+    "full/prism/5": "a49d44fb0373eff9",
+    "cup": "41e4d40e77454f33",
+    "object": "05be4b692c5d2790",
+    "theta_f": "abedad745a3a2e1b",
+    "safety": "85ac0eabd79201bf",
+    "clocks": "ad1750913e35d333",
+    "scales": "238c426e59e57d63",
+    "scales/direct": "6e95556263faedbb",
+    "scales/scalar": "eadc1645ec6d6935",
+    "weights": "a1ad609f5e9c6857",
+    "loss": "cbc9a79104527f35",
+    "randomize": "c7ad7f917b0d86d0",
+    "randomize/benchmark": "02cfb0b0bfe3338e",
+    "noise": "99831a7e57a7680c",
+    "noise/benchmark": "88915a90d1e69488",
+    "delay": "699df0e8f60a0488",
+    "render": "78ab77c8cf094326",
+    "sequence": "85b30c9f0f63f86d",
+    "sequence/prism": "c915cd116075f0fc",
+}
+
+
+def _feed(h, x):
+    h.update(json.dumps(x, sort_keys=True, default=lambda v: v.tolist() if hasattr(v, "tolist") else repr(v))
+             .encode())
+
+
+def _run(env, h, action_mode, policy, seed, steps):
+    rng = np.random.default_rng(1000 + seed)
+    obs, info = env.reset(seed=seed)
+    h.update(obs.tobytes())
+    _feed(h, info)
+    k = 0
+    while steps is None or k < steps:
+        if policy == "random":
+            a = rng.uniform(-1, 1, size=2)
+        elif action_mode == "direct":
+            a = env.classical_command / env.command_scale
+        elif policy == "weak":
+            a = np.array([0.0, -1.0])
+        else:
+            a = np.zeros(2)
+        obs, r, term, trunc, info = env.step(a)
+        k += 1
+        h.update(obs.tobytes())
+        h.update(np.float64(r).tobytes())
+        _feed(h, [term, trunc])
+        _feed(h, info)
+        if term or trunc:
+            break
+    _feed(h, env._scenario_metrics())  # the metrics so far (the whole episode's in the last info)
+    _feed(h, [env.move_time, env.theta_f, env.classical_command])
+
+
+def case_hash(key):
+    h = hashlib.sha256()
+    if key in SEQUENCES:
+        action_mode, seeds, steps, kw = SEQUENCES[key]
+        env = VacuumGripperGraspEnv(task="benchmark", action_mode=action_mode, **kw)
+        for seed in seeds:
+            _run(env, h, action_mode, "classical" if seed % 2 == 0 else "random", seed, steps)
+    else:
+        task, action_mode, policy, seed, steps, kw = CASES[key]
+        env = VacuumGripperGraspEnv(task=task, action_mode=action_mode, **kw)
+        _run(env, h, action_mode, policy, seed, steps)
+    return h.hexdigest()[:16]
+
+
+SLOW = {"full/prism/5"}
+
+
+@pytest.mark.parametrize("key", [pytest.param(k, marks=pytest.mark.slow) if k in SLOW else k
+                                 for k in [*CASES, *SEQUENCES]])
+def test_episode_is_bit_identical_to_before_the_contract(key):
+    assert case_hash(key) == BEFORE[key]

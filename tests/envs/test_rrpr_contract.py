@@ -176,7 +176,14 @@ def _args(key):
     return (task, scheme, controller, mode, policy, int(seed)), {}
 
 
-@pytest.mark.parametrize("key", grid() + list(OPTIONS))
+def _cases():
+    """Every key; the grid of the joint and transpose-Jacobian schemes (24 whole episodes) is slow."""
+    other_schemes = (["joint"], ["transpose_jacobian"])
+    return [pytest.param(k, marks=pytest.mark.slow) if k.split("/")[1:2] in other_schemes else k
+            for k in grid() + list(OPTIONS)]
+
+
+@pytest.mark.parametrize("key", _cases())
 def test_episode_is_bit_identical_to_before_the_contract(key):
     args, kw = _args(key)
     assert episode_hash(*args, **kw) == BEFORE[key]

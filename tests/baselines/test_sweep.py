@@ -37,8 +37,12 @@ def _write(path: Path, config: dict) -> Path:
     return path
 
 
+#: provenance, not numbers: when the row was made and the checkout's commit (others may commit meanwhile)
+PROVENANCE = ("timestamp", "git_commit", "git_dirty")
+
+
 def _strip(row: dict) -> dict:
-    return {k: v for k, v in row.items() if k != "timestamp"}
+    return {k: v for k, v in row.items() if k not in PROVENANCE}
 
 
 def _by_params(rows):

@@ -120,9 +120,10 @@ class ScaraIsoPathEnv(ControlledEnv):
     * v0: task, action_delay and info['cost'] added (sensor_noise_std was already an option);
       the default (paper) episode is unchanged.
     * v0: on the scenario contract (issue 15): keywords are keyword-only and all checked at
-      construction (types, NaN, inf, bounds, lengths; ``wn`` must be finite and > 0, ``gravity``,
-      ``gravity_compensation`` and ``metrics_every_substep`` must be bools); ``reset`` refuses
-      options. Every episode is bit-identical (tests/envs/test_rrpr_contract.py).
+      construction (types, NaN, inf, bounds, lengths; ``gravity``, ``gravity_compensation``,
+      ``metrics_every_substep`` must be bools and ``elbow`` not a bool, where any truthy value
+      passed); ``reset`` refuses options (it ignored them). Every episode is bit-identical
+      (tests/envs/test_rrpr_contract.py).
     """
 
     controllers = PDD_CONTROLLERS

@@ -34,6 +34,8 @@ CASES = {
                       dict(case="prism", grasp_location=4, cup="40mm", sensor_noise_std=1e-3)),
     "full/prism/5": ("paper", "residual", "random", 0, None,
                      dict(case="prism", grasp_location=5, duration=2.4)),
+    "full/prism/5/classical": ("paper", "residual", "classical", 0, None,  # through the three legs
+                               dict(case="prism", grasp_location=5, duration=2.4)),
     "cup": ("paper", "residual", "random", 5, PREFIX, dict(cup="40mm")),
     "object": ("paper", "residual", "random", 5, PREFIX, dict(mu=0.45, mass=6.0)),
     "theta_f": ("paper", "direct", "random", 6, None, dict(theta_f_deg=60.0, duration=0.8)),
@@ -90,6 +92,7 @@ BEFORE = {
     "prism/2": "c3c8722ef37c1644",
     "prism/4/noise": "bdf6ba3ce84b3283",
     "full/prism/5": "a49d44fb0373eff9",
+    "full/prism/5/classical": "52f2ce73852e1f9e",
     "cup": "41e4d40e77454f33",
     "object": "05be4b692c5d2790",
     "theta_f": "abedad745a3a2e1b",
@@ -157,7 +160,7 @@ def case_hash(key):
     return h.hexdigest()[:16]
 
 
-SLOW = {"full/prism/5"}
+SLOW = {"full/prism/5", "full/prism/5/classical"}
 
 
 @pytest.mark.parametrize("key", [pytest.param(k, marks=pytest.mark.slow) if k in SLOW else k

@@ -41,6 +41,8 @@ def test_rl_zoo3_trains_on_our_env_from_our_recipe_entry(tmp_path):
     # the model acts on our env: its spaces are the env's (residual mode, the recipe's env_kwargs)
     import gymnasium as gym
 
+    import fo_envs  # noqa: F401  (registers the ids)
+
     env = gym.make(ENV_ID, **zoo_entry["env_kwargs"])
     agent = SAC.load(model, device="cpu")
     assert agent.observation_space == env.observation_space and agent.action_space == env.action_space

@@ -346,3 +346,25 @@ def test_training_trial_trains_then_evaluates_the_kept_checkpoint(tmp_path):
     model = Path(rows[0]["policy"])
     assert model.is_file() and (model.parent / "train.log").is_file()
     assert rows[0]["env_kwargs"]["task"] == "benchmark"  # the recipe's training conditions
+
+
+def test_benchmark_config_is_the_benchmark_plan_and_every_recipe():
+    pytest.importorskip("agents.recipes")
+    from agents.recipes import recipe_envs
+    from baselines.runner import benchmark_plan
+
+    trials = expand(load_config(SWEEPS / "benchmark.yaml"))
+    classical = [t["spec"] for t in trials if not isinstance(t["spec"]["policy"], dict)]
+    plan = [i for i in benchmark_plan(agents_dir="/nonexistent")
+            if i["policy"] in sweep.ENVS[i["env_id"]].controllers]
+    assert len(classical) == len(plan)
+    for spec, item in zip(classical, plan, strict=True):
+        assert (spec["env_id"], spec["policy"], spec["split"], spec["episodes"]) == (
+            item["env_id"], item["policy"], item["split"], item["episodes"])
+        assert spec["env_kwargs"] == {**item["env_kwargs"], "controller": item["policy"]}
+    specs = [t["spec"] for t in trials]
+    runs = [(s["env_id"], s["policy"]["train"]) for s in specs if isinstance(s["policy"], dict)]
+    trained = sorted((env_id, train["algo"], train["seed"]) for env_id, train in runs)
+    assert trained == sorted((env_id, algo, seed) for algo in ("sac", "td3", "ppo")
+                             for env_id in recipe_envs(algo) for seed in range(5))
+    assert all(t["spec"]["split"] == "test" for t in trials)

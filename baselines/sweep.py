@@ -57,7 +57,8 @@ keywords), scored on the validation episodes ``fo_envs.core.seeds.validation_see
 seeds: a search study's ``split`` must be ``validation``, its default). On the local backend this
 process asks and tells the study, stored in ``DIR/optuna.journal`` (Optuna's journal storage, so a
 re-run continues the study up to ``trials`` finished trials) and the workers evaluate the asked
-trials; on ray it is Ray Tune's ``OptunaSearch``. The best trial is written to ``DIR/best.yaml``: a
+trials; on ray it is Ray Tune's ``OptunaSearch`` (a rerun starts a new study; the trials of both
+runs count for ``best.yaml``). The best trial is written to ``DIR/best.yaml``: a
 sweep config of one study with the best values in its env kwargs, on the test split, so that
 ``fo-envs sweep DIR/best.yaml --out DIR/test`` scores it on the test seeds.
 """
@@ -597,7 +598,6 @@ def _sampler(search: Mapping[str, Any], offset: int = 0):
 
 def make_search_trial(base: Mapping[str, Any], params: Mapping[str, Any]) -> dict[str, Any]:
     """The base trial with the searched values in its env kwargs."""
-    params = {k: v for k, v in params.items()}
     spec = {**base["spec"], "env_kwargs": {**base["spec"]["env_kwargs"], **params}}
     if base["spec"]["policy"] in ENVS[spec["env_id"]].controllers and "controller" in params:
         spec["policy"] = params["controller"]  # the classical controller follows the searched one
@@ -704,7 +704,7 @@ def run_sweep(config: Mapping[str, Any] | str | Path, out_dir: str | Path, backe
         config = load_config(config)
     if backend not in BACKENDS:
         raise SweepConfigError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
-    workers = os.cpu_count() or 1 if workers is None else workers
+    workers = (os.cpu_count() or 1) if workers is None else workers
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise SweepConfigError(f"--workers must be an integer >= 1, got {workers!r}")
     if address is not None and backend != "ray":

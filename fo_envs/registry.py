@@ -79,8 +79,6 @@ ENVS: dict[str, EnvSpec] = {
             env_id="fo_envs/VacuumGripperGrasp-v0",
             entry_point="fo_envs.envs.vacuum.env:VacuumGripperGraspEnv",
             max_episode_steps=120,  # 1.2 s (carry in 0.54 s, then hold) at 10 ms
-            listed_controllers=("mvf_shortest",),
-            listed_default_controller="mvf_shortest",
             paper="vacuum-gripper-polypus-minimum-vacuum-force (Maggi, Mantriota & Reina 2022)",
             scenario="vacuum",
         ),

@@ -167,3 +167,85 @@ SLOW = {"full/prism/5", "full/prism/5/classical"}
                                  for k in [*CASES, *SEQUENCES]])
 def test_episode_is_bit_identical_to_before_the_contract(key):
     assert case_hash(key) == BEFORE[key]
+
+
+def test_docs_page_tables_are_the_declarations():
+    from pathlib import Path
+
+    from fo_envs.core.contract import arguments_table, observation_table
+
+    page = (Path(__file__).resolve().parents[2] / "docs" / "vacuum.md").read_text()
+    # regenerate: fo_envs.core.contract.arguments_table(VacuumGripperGraspEnv.params), observation_table(...)
+    assert observation_table(VacuumGripperGraspEnv.obs_fields) in page
+    assert arguments_table(VacuumGripperGraspEnv.params) in page
+
+
+def test_no_method_leaves_a_hidden_attribute_for_another():
+    """Only construction sets private attributes; no episode hook or helper does (``_q_meas``,
+    ``_alpha_c``, ``_active``, ``_mvf_now`` went from the command to the physics and the observation,
+    ``_fv_last`` and ``_lost_step`` from the physics to the observation, the reward and the cost)."""
+    import inspect
+    import re
+
+    for name, fn in vars(VacuumGripperGraspEnv).items():
+        if callable(fn) and name not in ("_scenario_check", "_scenario_build"):
+            assert not re.search(r"self\._\w+(?:\s*:[^=\n]+)?\s*=(?!=)", inspect.getsource(fn)), name
+
+
+def test_the_measurement_is_what_the_controller_saw():
+    env = VacuumGripperGraspEnv(sensor_noise_std=1e-3, duration=0.6)
+    obs, _ = env.reset(seed=0)
+    for _ in range(3):
+        obs, *_ = env.step(np.zeros(2))
+    m = env.measurement
+    assert m.q[0] != env.sim.theta  # noisy, and observed as such
+    assert obs[0] == np.float32(m.q[0] / env.theta_f)
+    assert env.classical_command[0] == m.alpha[0] and obs[5] == np.float32(m.mvf / env.capacity)
+    assert env._mvf(m.alpha) == m.mvf  # the controller's model at this state with the classical alpha
+
+
+def test_the_loss_is_penalized_on_the_step_it_happens_only():
+    env = VacuumGripperGraspEnv(action_mode="direct")  # no vacuum: the box falls
+    env.reset(seed=0)
+    while True:
+        _, _, term, _, info = env.step(np.zeros(2))
+        if term:
+            break
+    assert info["reward_terms"]["loss"] == -env.loss_penalty and info["cost_terms"]["dropped"] == 1.0
+    _, _, _, _, info = env.step(np.zeros(2))  # stepped on past the end: lost before this step
+    assert info["reward_terms"]["loss"] == 0.0 and info["cost_terms"]["dropped"] == 0.0
+
+
+@pytest.mark.parametrize(("kwargs", "error", "match"), [
+    (dict(case="sphere", sphere_radius=-0.1), ValueError, "sphere_radius must be finite and > 0 m"),
+    (dict(case="sphere", sphere_radius=0.01), ValueError, "sphere_radius=0.01 m: the fingers"),
+    (dict(case="prism", grasp_location="top"), TypeError, r"grasp_location must be a whole number, 1, 2"),
+    (dict(case="prism", grasp_location=3.0), TypeError, "grasp_location"),
+    (dict(task="benchmark", theta_f_deg=60.0), ValueError, "theta_f_deg sets the paper task's target"),
+    (dict(residual_scale=(1.0, 2.0, 3.0)), ValueError, "residual_scale must be 2 values"),
+    (dict(randomize_mu=1.0), ValueError, "randomize_mu must be finite and >= 0 and < 1"),
+    (dict(mass="5"), TypeError, "mass must be a real number"),
+    (dict(cup=40), TypeError, "cup"),
+])
+def test_bad_keywords_are_refused_before_the_grasp_is_built(monkeypatch, kwargs, error, match):
+    import fo_envs.envs.vacuum.env as env_module
+
+    def built(*args, **kw):
+        raise AssertionError("the grasp was built before the keywords were checked")
+
+    for name in ("case_grasp", "prism_grasps", "trapezoid_wrap_grasp"):
+        monkeypatch.setattr(env_module, name, built)
+    with pytest.raises(error, match=match):
+        VacuumGripperGraspEnv(**kwargs)
+
+
+def test_an_object_the_cups_cannot_hold_names_the_keywords():
+    with pytest.raises(ValueError, match=r"cannot hold this object at any speed \(case='box', mass"):
+        VacuumGripperGraspEnv(mass=100.0)
+
+
+def test_keyword_only_and_reset_takes_no_options():
+    with pytest.raises(TypeError):
+        VacuumGripperGraspEnv("mvf_shortest")
+    with pytest.raises(TypeError, match="unknown reset option 'theta_f_deg'"):
+        VacuumGripperGraspEnv(duration=0.6).reset(seed=0, options={"theta_f_deg": 60.0})

@@ -128,7 +128,7 @@ def test_prism_zero_residual_equals_the_classical_command_in_direct_mode():
         o2, r2, *_ = direct.step(a)
         np.testing.assert_allclose(o1, o2, atol=1e-6)
         assert r1 == pytest.approx(r2, abs=1e-12)
-    assert res._active == 1
+    assert res.active_joint() == 1
 
 
 def test_grasp_location_changes_the_grasp_and_the_duration():
@@ -141,7 +141,6 @@ def test_grasp_location_changes_the_grasp_and_the_duration():
 
 @pytest.mark.parametrize("kwargs,match", [
     ({"case": "prism", "grasp_location": 6}, r"grasp_location.*1, 2, 3, 4, 5"),
-    ({"case": "prism", "grasp_location": "top"}, "grasp_location"),
     ({"grasp_location": 2}, "prism"),
     ({"case": "prism", "theta_f_deg": 45.0}, "theta_f_deg"),
     ({"case": "cylinder"}, r"box.*trapezoid.*sphere.*prism"),

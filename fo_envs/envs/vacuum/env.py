@@ -176,8 +176,8 @@ class VacuumGripperGraspEnv(ControlledEnv):
               "the baseline's vacuum and the F_v clip", choices=tuple(CUP_CAPACITY)),
         Param("grasp_location", int, None, "where the gripper holds the prism (cases.prism_grasps); "
               "case='prism' only; None: 3", choices=GRASP_LOCATIONS, optional=True),
-        Param("sphere_radius", float, 4 * PHALANX_LENGTH, "Case III sphere (4L); one the fingers "
-              "cannot close on is refused; case='sphere' only", unit="m", gt=0),
+        Param("sphere_radius", float, 4 * PHALANX_LENGTH, "radius of the Case III sphere (4L; read by "
+              "case='sphere' only); one the fingers cannot close on is refused", unit="m", gt=0),
         Param("theta_f_deg", float, None, "the planar rotation (not the prism: its path is fixed; not "
               "task='benchmark': it draws the target); None: 90", unit="deg", gt=0, optional=True),
         Param("safety_factor", float, 1.0, "the baseline's T* keeps the peak MVF within capacity / "

@@ -15,6 +15,7 @@ gain grid).
 from __future__ import annotations
 
 import importlib
+import inspect
 import json
 import os
 import sys
@@ -60,14 +61,19 @@ def note(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
-def _run_module(scenario: str, as_json: bool, out_dir, quick: bool) -> tuple[dict, list[str]]:
-    """The scenario's ``run`` with MuJoCo's warnings caught (returned, not printed)."""
+def _run_module(scenario: str, as_json: bool, out_dir, quick: bool, studies: bool = True
+                ) -> tuple[dict, list[str]]:
+    """The scenario's ``run`` with MuJoCo's warnings caught (returned, not printed). Without
+    ``studies``, a scenario that has figure-only studies (maps, frequency responses: no claim
+    rows) skips them; its rows are the full run's."""
     caught: list[str] = []
     previous = mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(caught.append)  # MuJoCo prints to stdout otherwise
     try:
         module = importlib.import_module(SCENARIOS[scenario])
-        return module.run(as_json=as_json, out_dir=out_dir, quick=quick), caught
+        skip = not studies and "studies" in inspect.signature(module.run).parameters
+        kw = {"studies": False} if skip else {}
+        return module.run(as_json=as_json, out_dir=out_dir, quick=quick, **kw), caught
     finally:
         mujoco.set_mju_user_warning(previous)
 
@@ -101,7 +107,7 @@ def _worker(scenario: str, out_dir: str, quick: bool) -> tuple[str, list[dict], 
 def _timed(scenario: str, out_dir: str, quick: bool) -> tuple[str, list[dict], list[str], float]:
     """One reproduction: its rows (JSON-ready), MuJoCo's warnings and its wall time."""
     t0 = time.perf_counter()
-    result, caught = _run_module(scenario, True, out_dir, quick)
+    result, caught = _run_module(scenario, True, out_dir, quick, studies=False)
     return scenario, jsonable(result["rows"]), caught, time.perf_counter() - t0
 
 
@@ -109,7 +115,9 @@ def run_all(scenarios=None, quick: bool = False, out_dir: str | Path = "runs/rep
             jobs: int | None = None) -> dict:
     """Run ``scenarios`` (default: all) over ``jobs`` processes (default: the cores) and return
     ``{"rows": {scenario: rows}, "summary": ..., "wall_time_s": {...}, "quick": quick}``; one
-    progress line per finished reproduction on stderr. ``jobs=1`` runs them in this process."""
+    progress line per finished reproduction on stderr. ``jobs=1`` runs them in this process.
+    The figure-only studies that hold no claims (the SCARA maps, the 2R frequency responses, the
+    inertial axis's maps) are skipped: ``fo-envs reproduce SCENARIO`` draws them."""
     scenarios = list(SCENARIOS) if scenarios is None else list(scenarios)
     for s in scenarios:
         check_choice("scenario", s, tuple(SCENARIOS))

@@ -231,9 +231,10 @@ def resonance(jm: str = "flexible", freqs=RESONANCE_SCAN) -> dict:
 
 
 def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bool = False,
-        **env_kwargs) -> dict:
-    """Tables I-II beside the paper's; unless ``quick``, also the frequency responses of
-    Figures 6-10 (PNG in ``out_dir``) and the resonance with flexible joints."""
+        studies: bool = True, **env_kwargs) -> dict:
+    """Tables I-II beside the paper's; unless ``quick`` or not ``studies``, also the frequency
+    responses of Figures 6-10 (PNG in ``out_dir``) and the resonance with flexible joints
+    (no claim rows)."""
     rows, extra = tables(quick=quick, **env_kwargs)
     length = QUICK_PULSE_LENGTH if quick else PULSE_LENGTH
     result = {"scenario": "hybrid", "rows": rows, "extra": extra,
@@ -243,7 +244,7 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
         agree = [r for r in rows if r["diff_pct"] is not None and abs(r["diff_pct"]) <= 25]
         print(f"\n{len(agree)} of {len(rows)} entries within 25 % of the paper's; "
               f"{sum(r['holds'] for r in rows)} within their {TABLE_TOL:g} % tolerance.")
-    if not quick:
+    if not quick and studies:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         fr = frequency_responses(FREQUENCIES)

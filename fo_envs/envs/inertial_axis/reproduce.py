@@ -167,9 +167,10 @@ def _print_table(rows: list[dict], d: dict) -> None:
               f"{r['ours']:9.4g} {num(r['diff_pct'], '8.1f', ''):>8s}  {claim_text(r):18s} {r['note']}")
 
 
-def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bool = False) -> dict:
-    """Table I beside the paper's; unless ``quick``, the tolerance study and the (wn T, sigma)
-    maps (PNG in ``out_dir``)."""
+def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bool = False,
+        studies: bool = True) -> dict:
+    """Table I beside the paper's; unless ``quick`` or not ``studies``, the tolerance study and
+    the (wn T, sigma) maps (PNG in ``out_dir``; no claim rows)."""
     d = defaults()
     rows = table_i(d["wn_t"], d["sigma"])
     result: dict = {"scenario": "inertial_axis", "rows": rows, "defaults": d,
@@ -180,7 +181,7 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
     out.mkdir(parents=True, exist_ok=True)
     xis = {int(r["case"].split()[1]): r["ours"] for r in rows if r["quantity"] == "xi"}
     _plot_responses(out / "inertial_axis_step_responses.png", d, xis)
-    if not quick:
+    if not quick and studies:
         tol_study = tolerance_sensitivity(d["wn_t"], d["sigma"])
         result["tolerance_sensitivity"] = tol_study
         mp = maps()  # its bar is on stderr: stdout holds the results

@@ -252,15 +252,16 @@ def _plot_line(path, d_line, hd_line, ise_line, tau_pct):
 
 
 def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bool = False,
-        **env_kwargs) -> dict:
-    """Table 2 beside the paper's; unless ``quick``, also Figures 6-7 (PNG in ``out_dir``)."""
+        studies: bool = True, **env_kwargs) -> dict:
+    """Table 2 beside the paper's; unless ``quick`` or not ``studies``, also Figures 6-7 (PNG in
+    ``out_dir``), which hold no claim rows."""
     rows = table_2(**env_kwargs)
     stab = stability_table()
     result: dict = {"scenario": "scara", "rows": rows, "stability": stab}
     if not as_json:
         _print_table(rows)
         _print_stability(stab)
-    if not quick:
+    if not quick and studies:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         d_values = np.linspace(2000, 6000, 5)

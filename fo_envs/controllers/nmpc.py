@@ -31,6 +31,7 @@ paper's fmincon in the timing comparison.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import daqp
 import numpy as np
@@ -73,17 +74,34 @@ class NmpcSettings:
             raise ValueError("w_static and w_target must be >= 0")
 
 
+@lru_cache(maxsize=64)
+def _qp_constants(q: tuple, r1: float, dt: float, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(diag Q, r_1 E, g dt) of the n_p = 1 QP: fixed for the settings, built once instead of at
+    every 2 kHz cycle (the same values, so the same QP bit for bit). Read-only: shared."""
+    out = (np.asarray(q, dtype=float), r1 * np.eye(n), GRAVITY * dt)
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=64)
+def _box(n: int, f_min: float, f_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """DAQP's fixed inputs for the box f_min <= f <= f_max on n forces (no general constraints):
+    A (0 x n), upper, lower bounds and the constraint senses, built once (DAQP does not write them)."""
+    return np.zeros((0, n)), np.full(n, f_max), np.full(n, f_min), np.zeros(n, dtype=np.int32)
+
+
 def one_step_qp(at: np.ndarray, v: np.ndarray, f_prev: np.ndarray, mass: float,
                 s: NmpcSettings) -> tuple[np.ndarray, np.ndarray, float]:
     """(H, h, c0) of J(f) = 0.5 f^T H f + h^T f + c0 for n_p = n_c = 1 (eqs. 17-18).
 
     r'(k+1) = v + g dt + B f with B = dt / m_p A*^T.
     """
-    qd = np.asarray(s.q, dtype=float)
+    qd, r1_eye, g_dt = _qp_constants(tuple(s.q), s.r1, s.dt, at.shape[1])
     b = (s.dt / mass) * at
-    c = v + GRAVITY * s.dt
+    c = v + g_dt
     bq = b.T * qd  # B^T Q
-    h_mat = 2.0 * (bq @ b + s.r1 * np.eye(at.shape[1]))
+    h_mat = 2.0 * (bq @ b + r1_eye)
     h_vec = 2.0 * (bq @ c - s.r1 * f_prev)
     c0 = float(c @ (qd * c) + s.r1 * f_prev @ f_prev)
     return h_mat, h_vec, c0
@@ -108,6 +126,7 @@ class EmergencyNmpc:
 
     def reset(self) -> None:
         self.active = None  # indices of the remaining cables
+        self._anchors_active = None
         self.f_prev = None
         self.target = None
         self._pred_r = None
@@ -118,6 +137,7 @@ class EmergencyNmpc:
         APD's last command for those cables, Section 5.3), optional target r_T (horizon > 1)."""
         s = self.settings
         self.active = np.asarray(remaining, dtype=int)
+        self._anchors_active = self.anchors[:, self.active]  # A*'s anchors, one copy per failure
         self.f_prev = np.clip(np.asarray(f_warm, dtype=float), s.f_min, s.f_max)
         self.target = None if target is None else np.asarray(target, dtype=float)
         self._pred_r = None
@@ -128,7 +148,7 @@ class EmergencyNmpc:
         if self.active is None:
             raise RuntimeError("EmergencyNmpc.command before start(): no failure has been declared")
         r, v = np.asarray(r, dtype=float), np.asarray(v, dtype=float)
-        at = structure_matrix(self.anchors[:, self.active], r)
+        at = structure_matrix(self._anchors_active, r)
         if s.solver == "slsqp":
             f = solve_slsqp(at, v, self.f_prev, self.mass, s, maxiter=s.max_iter)[0]
             f = np.clip(f, s.f_min, s.f_max)  # SLSQP may stop a hair outside its bounds
@@ -142,11 +162,8 @@ class EmergencyNmpc:
 
     def _solve(self, h_mat, h_vec, start) -> np.ndarray:
         s = self.settings
-        n = h_vec.size
-        up = np.full(n, s.f_max)
-        lo = np.full(n, s.f_min)
-        x, _, exitflag, _ = daqp.solve(h_mat, h_vec, np.zeros((0, n)), up, lo,
-                                       np.zeros(n, dtype=np.int32), primal_start=np.asarray(start))
+        a_none, up, lo, sense = _box(h_vec.size, s.f_min, s.f_max)
+        x, _, exitflag, _ = daqp.solve(h_mat, h_vec, a_none, up, lo, sense, primal_start=np.asarray(start))
         self.last_exitflag = int(exitflag)
         if exitflag < 1:  # cannot happen for a positive-definite box QP; never pass garbage on
             raise RuntimeError(f"DAQP failed on the NMPC QP (exitflag {exitflag})")
@@ -163,7 +180,7 @@ class EmergencyNmpc:
             ats = [at0] * steps
         else:
             rs = np.vstack([r, self._pred_r[2:], self._pred_r[-1:]])[:steps]
-            ats = [at0] + [structure_matrix(self.anchors[:, self.active], x) for x in rs[1:]]
+            ats = [at0] + [structure_matrix(self._anchors_active, x) for x in rs[1:]]
         nv = n * nb
         qd = np.asarray(s.q, dtype=float)
         h_mat = np.zeros((nv, nv))

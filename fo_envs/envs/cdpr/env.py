@@ -18,6 +18,9 @@ from fo_envs.envs.cdpr.workspace import static_workspace
 
 CONTROLLERS = ("nmpc", "apd")
 _CABLES = (1, 2, 3, 4)
+#: the per-cable observation names, in cable order
+_OBS_F, _OBS_DTHETA, _OBS_FC, _OBS_BROKEN = (tuple(f"{k}_{i}" for i in _CABLES)
+                                             for k in ("f", "dtheta", "fc", "broken"))
 #: the platform is "at rest" once its speed stays below this (m/s)
 REST_SPEED = 0.01
 
@@ -297,7 +300,7 @@ class CableFailureRecoveryEnv(ControlledEnv):
     @property
     def failed(self) -> bool:
         """Whether a cable has broken in this episode (the cable model's state)."""
-        return bool(self.robot.broken.any())
+        return self.robot.any_broken
 
     # ---- episode setup -----------------------------------------------------------
     def _scenario_sample_task(self, rng: np.random.Generator) -> dict:
@@ -387,7 +390,7 @@ class CableFailureRecoveryEnv(ControlledEnv):
     def _actuator_command(self, command: np.ndarray) -> np.ndarray:
         """Cable forces clipped to [0, f_max] (N); the broken drive idles under the NMPC."""
         f = np.clip(command, 0.0, self.robot.params.f_max)
-        if self.controller_name == "nmpc":
+        if self.controller_name == "nmpc" and self.robot.any_broken:
             f[self.robot.broken] = 0.0
         return f
 
@@ -397,10 +400,9 @@ class CableFailureRecoveryEnv(ControlledEnv):
                                                                          self.n_substeps)
         if crashed and not np.isfinite(self.crash_time):
             self.crash_time = t0 + self.control_dt
-        rob = self.robot
-        d = rob.data
-        self._log.append(np.concatenate([[t0 + self.control_dt], d.qpos[0:2], d.qvel[0:2], self.peak_forces,
-                                         self.slack_steps, d.qvel[2:6], d.qpos[2:6], rob.forces]))
+        q, v = self.mj_data.qpos.tolist(), self.mj_data.qvel.tolist()  # plain floats: a cheap row
+        self._log.append([t0 + self.control_dt, *q[0:2], *v[0:2], *self.peak_forces.tolist(),
+                          *self.slack_steps.tolist(), *v[2:6], *q[2:6], *self.robot.forces.tolist()])
 
     # ---- task ---------------------------------------------------------------------
     def in_sew(self) -> bool:
@@ -410,34 +412,39 @@ class CableFailureRecoveryEnv(ControlledEnv):
 
     def _scenario_obs_values(self) -> dict[str, float]:
         rob = self.robot
-        d = rob.data
-        v = d.qvel[0:2]
-        x, y = self.measured_position - self.nominal_start
-        out = {"x": x, "y": y, "vx": v[0], "vy": v[1], "in_sew": float(self.in_sew()),
+        vx, vy, *dtheta = rob.data.qvel.tolist()
+        x, y = (self.measured_position - self.nominal_start).tolist()
+        out = {"x": x, "y": y, "vx": vx, "vy": vy, "in_sew": float(self.in_sew()),
                "since_break": max(0.0, self.time - self.t_break) if self.failed else 0.0,
-               "speed": float(np.hypot(v[0], v[1])), "phase": self.time / self.duration}
-        for i in range(4):
-            out.update({f"f_{i + 1}": rob.forces[i], f"dtheta_{i + 1}": d.qvel[2 + i],
-                        f"fc_{i + 1}": self.classical_command[i], f"broken_{i + 1}": float(rob.broken[i])})
+               "speed": float(np.hypot(vx, vy)), "phase": self.time / self.duration}
+        out.update(zip(_OBS_F, rob.forces.tolist(), strict=True))
+        out.update(zip(_OBS_DTHETA, dtheta, strict=True))
+        out.update(zip(_OBS_FC, self.classical_command.tolist(), strict=True))
+        out.update(zip(_OBS_BROKEN, map(float, rob.broken.tolist()), strict=True))
         return out
 
     def _scenario_record(self, command: np.ndarray, t: float) -> None:
         self.metrics.add(t, self.robot.data.qvel[0:2], command)
 
     def _scenario_reward_terms(self, command: np.ndarray) -> dict[str, float]:
+        # plain floats on the 4 cables (NumPy's per-call cost on 4-vectors is most of this hook's);
+        # the same operations in the same order as NumPy's (its sum of 4 is sequential), bit for bit
         dt = self.control_dt
-        v = self.robot.data.qvel[0:2]
-        intact = ~self.robot.broken
-        f_max = self.robot.params.f_max
-        peak = self.peak_forces
+        rob = self.robot
+        failed = rob.any_broken
+        f_max = rob.params.f_max
+        intact = [not b for b in rob.broken.tolist()]
+        slack = sum(s for s, ok in zip(self.slack_steps.tolist(), intact, strict=True) if ok)
+        peak = sum(max(p / f_max - 1.0, 0.0) for p in self.peak_forces.tolist())
+        effort = sum(c * c for c in (c / f_max for c in command.tolist()))
+        v = rob.data.qvel[0:2]
         return {
-            "motion": -float(v @ v) * dt if self.failed else 0.0,
-            "outside": -self.outside_penalty * dt if (self.failed and not self.in_sew()) else 0.0,
-            "slack": float(-self.slack_penalty * float(self.slack_steps[intact].sum())
-                           / (self.n_substeps * intact.sum()) * dt),
-            "force_peak": -self.force_penalty * float(np.maximum(peak / f_max - 1.0, 0.0).sum()) * dt,
-            "effort": -self.effort_weight * float(((command / f_max) ** 2).sum()) * dt,
-            "crash": -self.crash_penalty if self.robot.crashed else 0.0,
+            "motion": -float(v @ v) * dt if failed else 0.0,
+            "outside": -self.outside_penalty * dt if (failed and not self.in_sew()) else 0.0,
+            "slack": -self.slack_penalty * slack / (self.n_substeps * sum(intact)) * dt,
+            "force_peak": -self.force_penalty * peak * dt,
+            "effort": -self.effort_weight * effort * dt,
+            "crash": -self.crash_penalty if rob.crashed else 0.0,
         }
 
     def _scenario_terminated(self) -> bool:
@@ -449,10 +456,12 @@ class CableFailureRecoveryEnv(ControlledEnv):
         Section 2.2), ``force_limit`` (a measured cable force above f_max = 150 N, parameter set (20):
         "should not be surpassed"). The paper's own NMPC episode violates the last two (Section 5.4:
         cables 3 and 4 go slack, impulses 20 N and 50 N over f_max)."""
-        intact = ~self.robot.broken
-        return {"crash": float(self.robot.crashed),
-                "slack": float(bool(np.any(self.slack_steps[intact] > 0))),
-                "force_limit": float(bool(np.any(self.peak_forces > self.robot.params.f_max)))}
+        rob = self.robot
+        f_max = rob.params.f_max
+        slack = zip(self.slack_steps.tolist(), rob.broken.tolist(), strict=True)
+        return {"crash": float(rob.crashed),
+                "slack": float(any(s > 0 and not broken for s, broken in slack)),
+                "force_limit": float(any(p > f_max for p in self.peak_forces.tolist()))}
 
     def _scenario_info(self) -> dict:
         return {"crash": bool(self.robot.crashed), "failed": self.failed,

@@ -166,6 +166,8 @@ class CableRobot:
         self.m = p.n_cables
         self.set_start(start)
         self.broken = np.zeros(self.m, dtype=bool)
+        #: ``broken.any()`` as a plain bool (read at every control step; set with ``broken``)
+        self.any_broken = False
         self._alive = np.ones(self.m)
         self._pack()
         self._queue = [[0.0] * self.m] * self.n_dead
@@ -229,12 +231,14 @@ class CableRobot:
         if not 0 <= i < self.m:
             raise ValueError(f"cable index must be in 0..{self.m - 1}, got {i}")
         self.broken[i] = True
+        self.any_broken = True
         self._alive = (~self.broken).astype(float)
         self._pack()
 
     def repair(self) -> None:
         """All cables intact again (a new episode)."""
         self.broken[:] = False
+        self.any_broken = False
         self._alive[:] = 1.0
         self._pack()
 
@@ -302,18 +306,18 @@ class CableRobot:
         peak = [0.0] * m
         slack = [0] * m
         crashed = self.crashed
-        step = mujoco.mj_step
+        step, law = mujoco.mj_step, self._forces_scalar
         f = None
         for k in range(n):
-            q = qpos.tolist()
-            v = qvel.tolist()
-            f, gen = self._forces_scalar(q[0], q[1], v[0], v[1], q[2:], v[2:])
+            x, y, *theta = qpos.tolist()
+            vx, vy, *thetad = qvel.tolist()
+            f, gen = law(x, y, vx, vy, theta, thetad)
             qfrc[:] = gen
-            ctrl[:] = queue[k]
-            for i in range(m):
-                if f[i] > peak[i]:
-                    peak[i] = f[i]
-                elif f[i] <= 0.0:
+            ctrl[:] = queue[k]  # every step: MuJoCo zeroes ctrl when it resets a bad state
+            for i, fi in enumerate(f):
+                if fi > peak[i]:
+                    peak[i] = fi
+                elif fi <= 0.0:
                     slack[i] += 1
             step(model, d)
             if d.ncon > 0:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import operator
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import NamedTuple
@@ -20,6 +22,7 @@ from fo_envs.envs.ankle.model import (
     AnkleGeometry,
     CableAnkle,
     DeviceParams,
+    angles_from_rotation,
     passive_moment,
     rate_matrix,
     rotation,
@@ -180,12 +183,49 @@ class CableMeasurement(NamedTuple):
 
 class SafetySample(NamedTuple):
     """The true plant's safety quantities at a sample: MuJoCo's ankle reaction |F_R| (N), the largest
-    and smallest cable tension (N), and whether an angle is outside the range of motion."""
+    and smallest cable tension (N), whether an angle is outside the range of motion, and the angles
+    (rad) and tensions (N) they are judged from (which the reward and the info use too)."""
 
     ankle_load: float
     tension_max: float
     tension_min: float
     out_of_rom: bool
+    angles: np.ndarray
+    tensions: np.ndarray
+
+
+class _Memo(dict):
+    """Results of a pure function by its exact arguments: the exercise's reference at an instant and
+    the device's plan (inverse kinematics, eq. 2, and statics, eq. 7) of a reference pose, which each
+    control step asks for several times and every paper-task episode for the same poses again. A hit
+    returns the very numbers a fresh computation gives, so episodes are bit-identical with it.
+
+    ``bind(*owners)`` empties it unless it holds results for these objects (by identity: the
+    exercise; the geometry and device); it also empties itself past ``limit`` entries (a long or
+    cooperative episode keeps adding poses). ``copy.deepcopy`` gives an empty one: a cache is no part
+    of the episode's state."""
+
+    def __init__(self, limit: int = 20_000):
+        super().__init__()
+        self.limit, self.owners = limit, ()
+
+    def bind(self, *owners) -> None:
+        same = len(owners) == len(self.owners) and all(map(operator.is_, owners, self.owners))
+        if not same:
+            self.clear()
+            self.owners = owners
+
+    def put(self, key, value):
+        if len(self) >= self.limit:
+            self.clear()
+        self[key] = value
+        return value
+
+    def __deepcopy__(self, memo):
+        return type(self)(self.limit)
+
+    def __reduce__(self):  # a pickled env's cache, too, starts empty
+        return type(self), (self.limit,)
 
 
 class CableAnkleRehabEnv(ControlledEnv):
@@ -374,6 +414,7 @@ class CableAnkleRehabEnv(ControlledEnv):
         self.exercise, self.patient = self._exercise_default, self._patient_default
         self.duration = float(getattr(self.exercise, "duration", DEFAULT_DURATION))
         self.rom = rom_radians(kw.rom_deg)  # (3, 2): rows phi, theta, alpha
+        self._rom_bounds = (tuple(self.rom[:, 0].tolist()), tuple(self.rom[:, 1].tolist()))
         self.device = DeviceParams(ankle_stiffness=kw.ankle_stiffness, ankle_damping=kw.ankle_damping,
                                    physics_dt=kw.physics_dt)
         self.ankle = CableAnkle(AnkleGeometry.named(kw.geometry), self.device)
@@ -398,6 +439,8 @@ class CableAnkleRehabEnv(ControlledEnv):
         #: when an angle first left the range of motion in this episode (s), or None
         self.rom_exit_time: float | None = None
         self._samples: list[np.ndarray] = []
+        # pure results (see ``_Memo``): exercise(t) by t; lengths of a pose; eq. (7)'s plan of (pose, moment)
+        self._exercise_memo, self._pose_memo, self._plan_memo = _Memo(), _Memo(), _Memo()
         m = self.ankle.model
         self._ankle_joint = m.joint("ankle").id
         foot = self.ankle.foot_body
@@ -414,30 +457,59 @@ class CableAnkleRehabEnv(ControlledEnv):
 
     # ---- references and the patient ------------------------------------------------------------
     def exercise_reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        q, qd = self.exercise(t)
-        return np.asarray(q, float), np.asarray(qd, float)
+        q, qd = self._exercise_at(t)
+        return q.copy(), qd.copy()
+
+    def _exercise_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """``exercise(t)`` as float arrays, computed once per instant (the caller must not change them)."""
+        hit = self._exercise_memo.get(t)
+        if hit is None:
+            q, qd = self.exercise(t)
+            hit = self._exercise_memo.put(t, (np.asarray(q, float), np.asarray(qd, float)))
+        return hit
 
     def reference(self) -> np.ndarray:
         """The device's reference (phi, theta, alpha) at the latest sample (rad): the exercise's, or
         in cooperative mode the admittance's (Section 4)."""
+        return self._reference_now().copy()
+
+    def _reference_now(self) -> np.ndarray:
+        """``reference()`` without the copy (the caller must not change it)."""
         if self.mode == "cooperative":
-            return self.admittance.q.copy()
-        return self.exercise_reference(self.time)[0]
+            return self.admittance.q  # replaced, never changed in place, by the admittance
+        return self._exercise_at(self.time)[0]
 
     def desired_cable_lengths(self) -> np.ndarray:
         """The cable lengths of the reference pose (m), inverse kinematics (eq. 2): the PID's setpoint."""
-        return self.geometry.cable_lengths(rotation(*self.reference()))
+        return self._pose_lengths(self._reference_now()).copy()
+
+    def _pose_lengths(self, q: np.ndarray) -> np.ndarray:
+        """The cable lengths of pose q (eq. 2), computed once per pose (the caller must not change them)."""
+        key = q.tobytes()
+        hit = self._pose_memo.get(key)
+        return self._pose_memo.put(key, self.geometry.cable_lengths(rotation(*q))) if hit is None else hit
 
     def patient_moment(self, t: float) -> np.ndarray:
         """The patient's moment (N m, frame A): the ``patient`` profile plus
         ``extra_patient_moment`` (set by an outside agent, e.g. the PettingZoo patient)."""
         phi = self.ankle.angles()[0]
-        return self.patient(t, phi, self.exercise_reference(t)[0][0]) + self.extra_patient_moment
+        return self.patient(t, phi, self._exercise_at(t)[0][0]) + self.extra_patient_moment
 
     def planned_statics(self, q: np.ndarray, patient_moment) -> dict:
         """Eq. (7) at pose q for the weight, the passive stiffness and ``patient_moment``."""
-        f, m = self.ankle.external_wrench(q, patient_moment)
-        return self.geometry.statics(rotation(*q), f, m, self.tension_floor)
+        return {k: v.copy() if isinstance(v, np.ndarray) else v
+                for k, v in self._planned(np.asarray(q, float), np.asarray(patient_moment, float)).items()}
+
+    def _planned(self, q: np.ndarray, patient_moment: np.ndarray) -> dict:
+        """``planned_statics`` computed once per (pose, moment, tension floor) (the caller must not
+        change the result): the device plans the same reference poses at every step and episode."""
+        key = (q.tobytes(), patient_moment.tobytes(), self.tension_floor)
+        hit = self._plan_memo.get(key)
+        if hit is None:
+            r = rotation(*q)
+            f, m = self.ankle.external_wrench(q, patient_moment, r)
+            hit = self._plan_memo.put(key, self.geometry.statics(r, f, m, self.tension_floor))
+        return hit
 
     def sensed_moment_frame_a(self, q, tensions) -> np.ndarray:
         """Eq. (6) with M_R = 0: M_ext = Q^T T; minus the model's weight and stiffness moments
@@ -486,6 +558,10 @@ class CableAnkleRehabEnv(ControlledEnv):
         if c:
             ex = self._exercise_default
             self.exercise = FlexionExercise(c["amplitude_deg"], c["t_move"], ex.t_hold, ex.alpha)
+        # the caches hold this exercise's references and this device's plans (kept over paper episodes)
+        self._exercise_memo.bind(self.exercise)
+        self._pose_memo.bind(self.geometry)
+        self._plan_memo.bind(self.geometry, self.ankle.device)
         self.duration = float(getattr(self.exercise, "duration", DEFAULT_DURATION))
         self.n_steps = int(round(self.duration / self.control_dt))
         if not c or self._patient_given:
@@ -525,32 +601,39 @@ class CableAnkleRehabEnv(ControlledEnv):
         self.ankle.set_patient_moment(m0)
 
     def _measure(self) -> CableMeasurement:
-        q = self.ankle.angles()
-        lengths = self.ankle.cable_lengths()
+        a = self.ankle
+        xmat = a.data.xmat[a.foot_body].reshape(3, 3)
+        q = angles_from_rotation(xmat)
+        omega = xmat @ a.data.qvel[:3]  # ``angular_velocity()``: MuJoCo's ball qvel is in the foot frame
+        lengths = a.cable_lengths()
         if self.sensor_noise_std > 0:
             lengths = lengths + self.np_random.normal(0.0, self.sensor_noise_std, 4)
-        tensions = self.ankle.tensions()
+        tensions = a.tensions()
         # eqs. (5)-(6) once: the model-based ankle load and the sensed patient moment (frame A
         # and on the angle axes), as ``sensed_moment_frame_a`` / ``sensed_patient_moment``
-        pt, qt = self.geometry.structure_matrices(rotation(*q))
-        f_w, m_model = self.ankle.external_wrench(q, np.zeros(3))
+        r = rotation(*q)
+        pt, qt = self.geometry.structure_matrices(r)
+        f_w, m_model = a.external_wrench(q, np.zeros(3), r)
         m_a = qt @ tensions - m_model
         e = rate_matrix(q)
-        return CableMeasurement(angles=q, rates=np.linalg.solve(e, self.ankle.angular_velocity()),
+        f_r = pt @ tensions - f_w
+        return CableMeasurement(angles=q, rates=np.linalg.solve(e, omega),
                                 lengths=lengths, tensions=tensions,
-                                ankle_load=float(np.linalg.norm(pt @ tensions - f_w)),
+                                ankle_load=math.sqrt(f_r.dot(f_r)),  # np.linalg.norm's own formula
                                 moment_frame_a=m_a, moment=e.T @ m_a)
 
-    def _safety_sample(self) -> SafetySample:
-        q, tensions = self.ankle.angles(), self.ankle.tensions()
-        return SafetySample(ankle_load=float(np.linalg.norm(self.ankle.ankle_reaction())),
-                            tension_max=float(tensions.max()), tension_min=float(tensions.min()),
-                            out_of_rom=bool(np.any(q < self.rom[:, 0]) or np.any(q > self.rom[:, 1])))
+    def _safety_sample(self, q: np.ndarray, tensions: np.ndarray) -> SafetySample:
+        """From the true angles and tensions (the measurement's: only the lengths carry noise)."""
+        f_r = self.ankle.ankle_reaction()
+        lo, hi = self._rom_bounds
+        out = any(x < a or x > b for x, a, b in zip(q.tolist(), lo, hi, strict=True))  # NaN: inside
+        return SafetySample(ankle_load=math.sqrt(f_r.dot(f_r)), tension_max=float(tensions.max()),
+                            tension_min=float(tensions.min()), out_of_rom=out, angles=q, tensions=tensions)
 
     def _scenario_classical_command(self) -> np.ndarray:
         t, dt = self.time, self.control_dt
         self.measurement = meas = self._measure()
-        self.safety = self._safety_sample()
+        self.safety = self._safety_sample(meas.angles, meas.tensions)
         if self.safety.out_of_rom and self.rom_exit_time is None:
             self.rom_exit_time = t
         if self.mode == "cooperative":  # Section 4: the patient's moment is an intention to move
@@ -562,19 +645,18 @@ class CableAnkleRehabEnv(ControlledEnv):
             self._m_plan = (1 - w) * self._m_plan + w * meas.moment_frame_a
             m_plan = self._m_plan
         else:
-            q_ref = self.exercise_reference(t)[0]
-            q_next = self.exercise_reference(t + dt)[0]
-            m_plan = self.resistance_moment
+            q_ref = self._exercise_at(t)[0]
+            q_next = self._exercise_at(t + dt)[0]
+            m_plan = np.asarray(self.resistance_moment, float)
         # Figure 6: inverse kinematics (eq. 2) gives the desired lengths; the cable-velocity block
         # is taken over the control period, (l(q_ref(t + dt)) - l(q_ref(t))) / dt, which the
         # zero-order hold integrates exactly (the instantaneous dl/dt = Q omega leaves a drift
         # that, at 1e5 N/m of cable stiffness, is 1 N of internal tension per 10 um).
-        l_des = self.geometry.cable_lengths(rotation(*q_ref))
-        l_next = self.geometry.cable_lengths(rotation(*q_next))
+        l_des, l_next = self._pose_lengths(q_ref), self._pose_lengths(q_next)
         # the winches also pay out the change of the planned cable stretch T/k (eq. 7's tensions)
         if self._t_plan_prev is None:
-            self._t_plan_prev = self.planned_statics(q_ref, m_plan)["tensions"]
-        t_next = self.planned_statics(q_next, m_plan)["tensions"]
+            self._t_plan_prev = self._planned(q_ref, m_plan)["tensions"]
+        t_next = self._planned(q_next, m_plan)["tensions"]
         stretch = (t_next - self._t_plan_prev) / self.device.cable_stiffness
         self._t_plan_prev = t_next
         if not self.feedforward:  # eq. (8) alone: the PID's output is the whole cable velocity
@@ -587,28 +669,28 @@ class CableAnkleRehabEnv(ControlledEnv):
         return super().step(action)
 
     def _scenario_obs_values(self) -> dict[str, float]:
-        m, q_ref = self.measurement, self.reference()
-        values = [*(q_ref - m.angles), *m.angles, *m.rates, *(self.desired_cable_lengths() - m.lengths),
+        m, q_ref = self.measurement, self._reference_now()
+        values = [*(q_ref - m.angles), *m.angles, *m.rates, *(self._pose_lengths(q_ref) - m.lengths),
                   *m.tensions, *self.classical_command, m.ankle_load, *m.moment, q_ref[0],
                   self.time / self.duration]
         return dict(zip(self.obs_names, values, strict=True))
 
     def _scenario_record(self, command: np.ndarray, t: float) -> None:
         a = self.ankle
-        q, q_ref = a.angles(), self.reference()
+        q, q_ref = a.angles(), self._reference_now()
         tensions = a.tensions()
-        load = float(np.linalg.norm(a.ankle_reaction()))
+        f_r = a.ankle_reaction()
         m_pat = a.data.xfrc_applied[a.foot_body, 3:].copy()
-        ideal = self.planned_statics(q_ref, m_pat)
+        ideal = self._planned(q_ref, m_pat)
         self.metrics.add(t, q_ref - q, a.motor_torques(tensions))
         self._samples.append(np.concatenate([
-            [t], q, q_ref, tensions, ideal["tensions"], [load, ideal["ankle_load"]],
-            a.cable_lengths(), self.desired_cable_lengths(), m_pat, command]))
+            [t], q, q_ref, tensions, ideal["tensions"], [math.sqrt(f_r.dot(f_r)), ideal["ankle_load"]],
+            a.cable_lengths(), self._pose_lengths(q_ref), m_pat, command]))
 
     def _scenario_reward_terms(self, command: np.ndarray) -> dict[str, float]:
         dt, s = self.control_dt, self.safety
-        e = (self.reference() - self.ankle.angles()) / _DEG
-        tau = self.ankle.motor_torques()
+        e = (self._reference_now() - s.angles) / _DEG
+        tau = self.ankle.motor_torques(s.tensions)
         terms = {
             "tracking": -float(e @ e) * dt,
             "effort": -self.effort_weight * float(np.sum((tau / 0.5) ** 2)) * dt,
@@ -639,7 +721,7 @@ class CableAnkleRehabEnv(ControlledEnv):
 
     def _scenario_info(self) -> dict:
         return {"ankle_load": self.safety.ankle_load, "tension_max": self.safety.tension_max,
-                "rom_violation": self.rom_exit_time is not None, "tensions": self.ankle.tensions()}
+                "rom_violation": self.rom_exit_time is not None, "tensions": self.safety.tensions.copy()}
 
     def samples(self) -> dict[str, np.ndarray]:
         """The episode's samples as arrays (SI units): t, angles, reference, tensions, ideal
@@ -672,7 +754,7 @@ class CableAnkleRehabEnv(ControlledEnv):
             time_over_limit=float(np.sum(over) * dt),
             cable_length_error_max=float(lerr.max()) if lerr.size else 0.0,
             motor_torque_max=out["effort_max"],
-            exercise_error_max=float(max((np.abs(self.exercise_reference(t)[0] - q).max()
+            exercise_error_max=float(max((np.abs(self._exercise_at(t)[0] - q).max()
                                           for t, q in zip(s["t"], s["angles"], strict=True)),
                                          default=0.0)),
             rom_violation=self.rom_exit_time is not None,

@@ -61,9 +61,21 @@ STATICS_OBJECTIVES = ("ankle_load", "tension")
 
 
 def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise a x b for (n, 3) arrays (np.cross is slow for small arrays)."""
-    return np.column_stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]])
+    """Row-wise a x b for (n, 3) arrays, C-ordered (np.cross and np.column_stack are slow for small
+    arrays; each entry is the same two products and difference either way)."""
+    out = np.empty((a.shape[0], 3))
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
+def _cross(a, b) -> np.ndarray:
+    """a x b of two 3-vectors in scalar arithmetic (the same products and differences as
+    ``_cross_rows``, without its array overhead)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def rotation(phi: float, theta: float = 0.0, alpha: float = 0.0) -> np.ndarray:
@@ -79,7 +91,10 @@ def rotation(phi: float, theta: float = 0.0, alpha: float = 0.0) -> np.ndarray:
 
 def angles_from_rotation(r: np.ndarray) -> np.ndarray:
     """(phi, theta, alpha) of R = Rz(alpha) Ry(phi) Rx(theta), |phi| < 90 deg."""
-    phi = -np.arcsin(np.clip(r[2, 0], -1.0, 1.0))
+    s = r[2, 0]
+    # np.clip on a scalar costs microseconds at every sample; the comparison selects the same value
+    # (and leaves a NaN to np.clip, which keeps it)
+    phi = -np.arcsin(s if -1.0 <= s <= 1.0 else np.clip(s, -1.0, 1.0))
     theta = np.arctan2(r[2, 1], r[2, 2])
     alpha = np.arctan2(r[1, 0], r[0, 0])
     return np.array([phi, theta, alpha])
@@ -101,7 +116,9 @@ def rate_matrix(angles) -> np.ndarray:
     phi, _, alpha = angles
     rz = rotation(0.0, 0.0, alpha)
     rzy = rotation(phi, 0.0, alpha)
-    return np.column_stack([rz[:, 1], rzy[:, 0], [0.0, 0.0, 1.0]])
+    e = np.empty((3, 3))  # C-ordered, as np.column_stack made it (the solver's input layout)
+    e[:, 0], e[:, 1], e[:, 2] = rz[:, 1], rzy[:, 0], (0.0, 0.0, 1.0)
+    return e
 
 
 def _null_vector(qt: np.ndarray) -> np.ndarray:
@@ -168,7 +185,7 @@ class AnkleGeometry:
     def gravity_wrench(self, r: np.ndarray, g=(0.0, 0.0, -GRAVITY)) -> tuple[np.ndarray, np.ndarray]:
         """(F_ext, M_ext about the ankle) of the foot's weight (gravity along -z of frame A)."""
         f = self.foot_mass * np.asarray(g, float)
-        return f, _cross_rows((r @ self.foot_com)[None, :], f[None, :])[0]
+        return f, _cross(r @ self.foot_com, f)
 
     def statics(self, r: np.ndarray, f_ext, m_ext, tension_floor: float = 2.0,
                 objective: str = "ankle_load") -> dict:
@@ -330,7 +347,7 @@ class CableAnkle:
 
     def angles(self) -> np.ndarray:
         """(phi, theta, alpha) (rad)."""
-        return angles_from_rotation(self.rotation())
+        return angles_from_rotation(self.data.xmat[self.foot_body].reshape(3, 3))
 
     def angular_velocity(self) -> np.ndarray:
         """omega of the foot in frame A (rad/s); MuJoCo's ball qvel is in the foot frame."""
@@ -383,8 +400,10 @@ class CableAnkle:
         t = self.tensions() if tensions is None else np.asarray(tensions)
         return t * self.device.pulley_radius
 
-    def external_wrench(self, angles, patient_moment) -> tuple[np.ndarray, np.ndarray]:
-        """(F_ext, M_ext) on the foot at ``angles``: weight, patient moment, passive stiffness."""
-        r = rotation(*angles)
+    def external_wrench(self, angles, patient_moment, r: np.ndarray | None = None
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """(F_ext, M_ext) on the foot at ``angles``: weight, patient moment, passive stiffness.
+        ``r``: ``rotation(*angles)`` when the caller has it already."""
+        r = rotation(*angles) if r is None else r
         f, m = self.geometry.gravity_wrench(r)
         return f, m + np.asarray(patient_moment, float) + passive_moment(r, self.device.ankle_stiffness)

@@ -113,7 +113,9 @@ def test_observation_and_log_rows_are_the_state_exactly():
                           env.classical_command, rob.broken.astype(float),
                           [float(env.in_sew()), env.time - env.t_break, np.hypot(*d.qvel[0:2]),
                            env.time / env.duration]])
-    assert np.array_equal(obs, (raw / env._obs_scale).astype(np.float32))
+    units = {"0.5 m": 0.5, "1 m/s": 1.0, "f_max": P.f_max, "50 rad/s": 50.0, "1 s": 1.0, "1": 1.0}
+    scale = np.array([units[f.scale] for f in env.obs_fields])  # docs/cdpr.md's Observation table
+    assert np.array_equal(obs, (raw / scale).astype(np.float32))
     row = env.episode_log()
     assert np.array_equal(row["r"][-1], d.qpos[0:2]) and np.array_equal(row["theta"][-1], d.qpos[2:6])
     assert np.array_equal(row["v"][-1], d.qvel[0:2]) and np.array_equal(row["dtheta"][-1], d.qvel[2:6])

@@ -92,6 +92,26 @@ class RewardLogCallback(BaseCallback):
         self._window_sum, self._window_n = 0.0, 0
 
 
+def _policy_weights(model):
+    """A copy of the policy's weights: torch's ``state_dict``, or SBX's (immutable) JAX train states."""
+    import copy
+
+    from agents import sbx_sac
+
+    if sbx_sac.is_sbx_model(model):
+        return sbx_sac.get_weights(model)
+    return copy.deepcopy(model.policy.state_dict())
+
+
+def _set_policy_weights(model, weights) -> None:
+    from agents import sbx_sac
+
+    if sbx_sac.is_sbx_model(model):
+        sbx_sac.set_weights(model, weights)
+    else:
+        model.policy.load_state_dict(weights)
+
+
 class ValidationCallback(BaseCallback):
     """Checkpoint selection on the validation episodes (the rule of :mod:`fo_envs.core.seeds`).
 
@@ -132,8 +152,6 @@ class ValidationCallback(BaseCallback):
             self.evaluate()
 
     def evaluate(self) -> float:
-        import copy
-
         returns = []
         for seed in self.seeds:
             obs, _ = self.eval_env.reset(seed=seed)
@@ -146,7 +164,7 @@ class ValidationCallback(BaseCallback):
             returns.append(total)
         mean = float(np.mean(returns))
         self.checkpoints.append({"step": int(self.num_timesteps), "mean_return": mean, "returns": returns})
-        self._weights.append(copy.deepcopy(self.model.policy.state_dict()))
+        self._weights.append(_policy_weights(self.model))
         self.logger.record("validation/mean_return", mean)
         self.logger.record("validation/episodes", len(returns))
         return mean
@@ -161,7 +179,7 @@ class ValidationCallback(BaseCallback):
         """Load the selected checkpoint's weights into the model; return its step."""
         step = self.selected_step()
         index = [c["step"] for c in self.checkpoints].index(step)
-        self.model.policy.load_state_dict(self._weights[index])
+        _set_policy_weights(self.model, self._weights[index])
         return step
 
     def record(self) -> dict:

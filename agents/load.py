@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-_CLASSES = {"sac": "SAC", "td3": "TD3", "ppo": "PPO"}
+_CLASSES = {"sac": "SAC", "td3": "TD3", "ppo": "PPO", "sbx_sac": "SAC"}  # sbx_sac: SBX's (agents.sbx_sac)
 
 
 def load_agent(path, device: str = "cpu"):
@@ -25,6 +25,10 @@ def load_agent(path, device: str = "cpu"):
     algo = sidecar.get("algo")
     if algo not in _CLASSES:
         raise ValueError(f"sidecar {json_path} has algo={algo!r}; valid: {', '.join(_CLASSES)}")
+    if algo == "sbx_sac":
+        from agents.sbx_sac import require_sbx
+
+        return require_sbx().SAC.load(zip_path), sidecar
     import stable_baselines3 as sb3
 
     model = getattr(sb3, _CLASSES[algo]).load(zip_path, device=device)

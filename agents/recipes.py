@@ -24,7 +24,7 @@ from typing import Any
 
 #: the folder of the recipe files shipped with the package
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
-ALGOS = ("sac", "td3", "ppo")
+ALGOS = ("sac", "td3", "ppo", "sbx_sac")
 
 
 def _is_int(v) -> bool:
@@ -126,6 +126,9 @@ _ALGO_KEYS: dict[str, dict[str, Any]] = {
             "target_update_interval": _positive_int, "log_std_init": _number},
     "td3": {**_COMMON, **_OFF_POLICY, "policy_delay": _positive_int, "target_policy_noise": _positive_number,
             "target_noise_clip": _positive_number, "action_noise_std": _positive_number},
+    # SBX's SAC: SB3's SAC keys, but it updates the targets every step (no target_update_interval)
+    "sbx_sac": {**_COMMON, **_OFF_POLICY, "ent_coef": _ent_coef, "target_entropy": _target_entropy,
+                "log_std_init": _number},
     "ppo": {**_COMMON, "n_steps": _positive_int, "n_epochs": _positive_int, "gae_lambda": _unit_interval,
             "clip_range": _positive_number, "ent_coef": _number, "vf_coef": _positive_number,
             "max_grad_norm": _positive_number, "log_std_init": _number},

@@ -91,7 +91,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-ALGOS = ("sac", "td3", "ppo")
+ALGOS = ("sac", "td3", "ppo", "sbx_sac")  # sbx_sac: SBX's SAC in JAX (the jax extra; agents.sbx_sac)
 
 #: hyperparameters per algorithm; the keys that are not SB3 constructor arguments are
 #: ``reward_scale``, ``init_scale`` and (for SAC/TD3) ``log_std_init`` / ``action_noise_std``.
@@ -144,6 +144,9 @@ DEFAULT_HYPERPARAMETERS: dict[str, dict[str, Any]] = {
         "reward_scale": 100.0,
     },
 }
+
+#: SBX's SAC: the same algorithm and the same hyperparameters as SB3's (agents.sbx_sac)
+DEFAULT_HYPERPARAMETERS["sbx_sac"] = dict(DEFAULT_HYPERPARAMETERS["sac"])
 
 TORCH_THREADS = 1
 
@@ -217,7 +220,7 @@ def _versions() -> dict[str, str]:
     import importlib.metadata as md
 
     out = {"python": platform.python_version()}
-    for pkg in ("fo-envs", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy"):
+    for pkg in ("fo-envs", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy", "sbx-rl", "jax"):
         try:
             out[pkg] = md.version(pkg)
         except md.PackageNotFoundError:
@@ -266,6 +269,10 @@ def _build_model(algo: str, env, hp: dict, seed: int):
     import stable_baselines3 as sb3
     from stable_baselines3.common.noise import NormalActionNoise
 
+    if algo == "sbx_sac":
+        from agents import sbx_sac
+
+        return sbx_sac.build(env, hp, seed)
     hp = dict(hp)
     hp.pop("reward_scale")
     init_scale = hp.pop("init_scale")
@@ -317,14 +324,23 @@ def save_slim_policy(model, path: str | Path) -> Path:
     """Write the part of ``model`` that evaluation needs: the policy's class and constructor
     arguments (spaces, net sizes) and its weights without the critics (and TD3's target actor).
 
+    An SBX model (``agents.sbx_sac``) is written as its actor's layers in numpy
+    (``SLIM_MLP_FORMAT``), which the loader evaluates with numpy alone.
+
     About a third of the full zip's policy and none of its optimiser states; the loader
     (``baselines.policies.load_slim_policy``) rebuilds the policy class and loads these
     weights, so its ``predict`` is SB3's own and equals ``model.predict`` exactly.
     """
     import torch
 
-    from baselines.policies import SLIM_FORMAT  # the slim file's loader lives there
+    from agents import sbx_sac
+    from baselines.policies import SLIM_FORMAT, SLIM_MLP_FORMAT  # the slim file's loader lives there
 
+    path = Path(path)
+    if sbx_sac.is_sbx_model(model):  # numpy arrays: evaluation needs neither JAX nor SBX
+        learner = f"{type(model).__module__}:{type(model).__name__}"
+        torch.save({"format": SLIM_MLP_FORMAT, "learner": learner, **sbx_sac.slim_state(model)}, path)
+        return path
     policy = model.policy
     cls = type(policy)
     if cls.__name__ not in CRITIC_PREFIXES:
@@ -332,7 +348,6 @@ def save_slim_policy(model, path: str | Path) -> Path:
         raise ValueError(f"no slim format for SB3 policy class {cls.__name__}; known: {known}")
     dropped = CRITIC_PREFIXES[cls.__name__]
     state = {k: v.detach().clone() for k, v in policy.state_dict().items() if not k.startswith(dropped)}
-    path = Path(path)
     torch.save({"format": SLIM_FORMAT, "policy_class": f"{cls.__module__}:{cls.__qualname__}",
                 "constructor": policy._get_constructor_parameters(), "state_dict": state,
                 "dropped": list(dropped)}, path)
@@ -427,6 +442,10 @@ def train_model(
     from agents.callbacks import RewardLogCallback, ValidationCallback
 
     torch.set_num_threads(TORCH_THREADS)
+    if algo == "sbx_sac":
+        from agents.sbx_sac import require_sbx
+
+        require_sbx()  # before anything runs: a clear error if the jax extra is missing
     name = model_name(env_id, algo, base, seed)
     hp = {**DEFAULT_HYPERPARAMETERS[algo], **rec.hyperparameters}
     if reward_scale is not None:

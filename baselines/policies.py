@@ -232,6 +232,13 @@ def load_model(path: str | Path, sidecar: dict[str, Any] | None = None):
         ) from exc
     sidecar = load_sidecar(path) if sidecar is None else sidecar
     algo = sidecar.get("algo")
+    if algo == "sbx_sac":  # SBX's SAC in JAX (agents.sbx_sac); its slim .policy.pt needs no JAX
+        try:
+            import sbx
+        except ImportError as exc:
+            raise ImportError(f"{path} is an SBX model: pip install 'fo-envs[jax]', or evaluate its slim "
+                              f"{SLIM_SUFFIX} file, which needs no JAX") from exc
+        return sbx.SAC.load(path)
     if algo:
         cls = getattr(sb3, str(algo).upper(), None)
         if cls is None:
@@ -252,10 +259,45 @@ def load_model(path: str | Path, sidecar: dict[str, Any] | None = None):
 #: a slim published model (``agents.train.save_slim_policy``): the policy without its critics
 SLIM_SUFFIX = ".policy.pt"
 SLIM_FORMAT = "fo-envs slim SB3 policy v1"
+#: a slim JAX (SBX) policy: the actor's dense layers as numpy arrays, evaluated with numpy alone
+SLIM_MLP_FORMAT = "fo-envs slim MLP policy v1"
+
+
+class MLPPolicy:
+    """A squashed-Gaussian actor's deterministic action in numpy: ``tanh(mean(obs))`` through ReLU
+    layers, rescaled to the action space (SB3's ``unscale_action``), as SBX's ``predict`` does.
+
+    Built from a ``SLIM_MLP_FORMAT`` file (``agents.train.save_slim_policy`` of an SBX model); the
+    layers are ``(kernel (in, out), bias)`` in float32. Equal to SBX's own ``predict`` to float32
+    rounding (XLA and numpy sum the products in different orders).
+    """
+
+    def __init__(self, layers, observation_space, action_space, activation: str = "relu",
+                 output: str = "tanh"):
+        if activation != "relu" or output != "tanh":
+            raise ValueError(f"MLPPolicy knows activation 'relu' and output 'tanh', got {activation!r}, "
+                             f"{output!r}")
+        self.layers = [(np.asarray(w, dtype=np.float32), np.asarray(b, dtype=np.float32)) for w, b in layers]
+        self.observation_space = observation_space
+        self.action_space = action_space
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=False):
+        obs = np.asarray(observation, dtype=np.float32)
+        shape = self.observation_space.shape
+        single = obs.shape == shape
+        x = obs.reshape(-1, int(np.prod(shape)))
+        for w, b in self.layers[:-1]:
+            x = np.maximum(x @ w + b, 0.0)
+        w, b = self.layers[-1]
+        a = np.clip(np.tanh(x @ w + b), -1.0, 1.0)
+        low, high = self.action_space.low, self.action_space.high
+        a = (low + 0.5 * (a + 1.0) * (high - low)).astype(self.action_space.dtype)
+        return (a[0] if single else a.reshape(-1, *self.action_space.shape)), state
 
 
 def load_slim_policy(path: str | Path, device: str = "cpu"):
-    """The SB3 policy of a slim file, ready for ``predict`` (eval mode).
+    """The SB3 policy of a slim file, ready for ``predict`` (eval mode); an :class:`MLPPolicy` for a
+    ``SLIM_MLP_FORMAT`` file (an SBX model's).
 
     The file holds the policy's class (an SB3 or sb3-contrib one), its constructor arguments
     and its weights without the critics; the class is rebuilt and the weights loaded, so
@@ -273,8 +315,12 @@ def load_slim_policy(path: str | Path, device: str = "cpu"):
         raise ValueError(f"policy file {path} does not exist")
     # SB3's own files are pickles too (BasePolicy.load uses weights_only=False): the spaces and classes
     saved = torch.load(path, map_location=device, weights_only=False)
+    if isinstance(saved, dict) and saved.get("format") == SLIM_MLP_FORMAT:
+        return MLPPolicy(saved["layers"], saved["observation_space"], saved["action_space"],
+                         saved["activation"], saved["output"])
     if not isinstance(saved, dict) or saved.get("format") != SLIM_FORMAT:
-        raise ValueError(f"{path} is not a slim policy file (format {SLIM_FORMAT!r}, from agents.train)")
+        raise ValueError(f"{path} is not a slim policy file (format {SLIM_FORMAT!r} or {SLIM_MLP_FORMAT!r}, "
+                         "from agents.train)")
     module, _, qualname = saved["policy_class"].partition(":")
     if module.split(".")[0] not in ("stable_baselines3", "sb3_contrib"):
         raise ValueError(f"{path}: policy class {saved['policy_class']!r} is not an SB3 or sb3-contrib one")

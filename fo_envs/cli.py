@@ -6,7 +6,7 @@
     fo-envs eval ENV_ID --policy NAME_OR_PATH [--task paper|benchmark] [--split test | --seed S]
                  [--episodes N] [--out DIR] [--env-kwarg key=value ...]
     fo-envs leaderboard DIR [--plot] [--json]
-    fo-envs train ENV_ID [--algo sac|td3|ppo] [--recipe FILE] [--base NAME] [--steps N]
+    fo-envs train ENV_ID [--algo sac|td3|ppo|sbx_sac] [--recipe FILE] [--base NAME] [--steps N]
                  [--seed S | --seeds K ... [--jobs N]] [--out DIR]
     fo-envs reproduce (SCENARIO | --all) [--summary] [--jobs N] [--json] [--out DIR] [--quick]
     fo-envs bench [ENV_ID] [--steps N] [--json]
@@ -29,7 +29,7 @@ from collections.abc import Sequence
 from fo_envs.registry import ENVS
 
 PROG = "fo-envs"
-ALGOS = ("sac", "td3", "ppo")
+ALGOS = ("sac", "td3", "ppo", "sbx_sac")  # sbx_sac: SBX's SAC in JAX (the jax extra)
 
 
 def _parse_value(text: str):
@@ -179,6 +179,9 @@ def cmd_train(args, parser) -> int:
                      progress=True, command=args.command_line, log_every=args.log_every, **extra)
     except ValueError as exc:
         parser.error(str(exc))
+    except ImportError as exc:  # e.g. --algo sbx_sac without the jax extra
+        print(f"{PROG} train: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:  # train() has removed what the run wrote
         print(f"{PROG} train: interrupted; {args.out} is as it was before the run", file=sys.stderr)
         return 130

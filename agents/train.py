@@ -216,11 +216,12 @@ class _Scale:
         return self.k * r
 
 
-def _versions() -> dict[str, str]:
+def _versions(algo: str = "sac") -> dict[str, str]:
     import importlib.metadata as md
 
     out = {"python": platform.python_version()}
-    for pkg in ("fo-envs", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy", "sbx-rl", "jax"):
+    extra = ("sbx-rl", "jax", "flax") if algo == "sbx_sac" else ()
+    for pkg in ("fo-envs", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy", *extra):
         try:
             out[pkg] = md.version(pkg)
         except md.PackageNotFoundError:
@@ -498,7 +499,7 @@ def train_model(
             "hyperparameters": {**hp, "policy": "MlpPolicy", "eval_freq": eval_freq},
             "validation": validation.record(),
             "selected_step": selected,
-            "versions": _versions(),
+            "versions": _versions(algo),
             "git_commit": commit,
             "torch_threads": TORCH_THREADS,
             "wall_time_s": round(wall, 2),

@@ -26,6 +26,7 @@ from fo_envs.envs.ankle.model import (
     passive_moment,
     rate_matrix,
     rotation,
+    rotation_and_rate_matrix,
 )
 
 MODES = ("passive", "resistive", "cooperative")
@@ -611,11 +612,10 @@ class CableAnkleRehabEnv(ControlledEnv):
         tensions = a.tensions()
         # eqs. (5)-(6) once: the model-based ankle load and the sensed patient moment (frame A
         # and on the angle axes), as ``sensed_moment_frame_a`` / ``sensed_patient_moment``
-        r = rotation(*q)
+        r, e = rotation_and_rate_matrix(q)
         pt, qt = self.geometry.structure_matrices(r)
         f_w, m_model = a.external_wrench(q, np.zeros(3), r)
         m_a = qt @ tensions - m_model
-        e = rate_matrix(q)
         f_r = pt @ tensions - f_w
         return CableMeasurement(angles=q, rates=np.linalg.solve(e, omega),
                                 lengths=lengths, tensions=tensions,

@@ -36,7 +36,9 @@ alone makes every cable cross (``sign_pattern_search`` in reproduce.py; docs/ank
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import mujoco
 import numpy as np
@@ -78,15 +80,28 @@ def _cross(a, b) -> np.ndarray:
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
+def _rz(alpha) -> np.ndarray:
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    return np.array([[ca, -sa, 0.0], [sa, ca, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _ry(phi) -> np.ndarray:
+    cp, sp = np.cos(phi), np.sin(phi)
+    return np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+
+
+def _rx(theta) -> np.ndarray:
+    ct, st = np.cos(theta), np.sin(theta)
+    return np.array([[1.0, 0.0, 0.0], [0.0, ct, -st], [0.0, st, ct]])
+
+
+#: Ry(0) and Rx(0) as ``rotation`` builds them (with their -0.0 entries), made once
+_RY0, _RX0 = _ry(0.0), _rx(0.0)
+
+
 def rotation(phi: float, theta: float = 0.0, alpha: float = 0.0) -> np.ndarray:
     """^{AB}R = Rz(alpha) Ry(phi) Rx(theta) (Section 3.2), angles in rad."""
-    ca, sa = np.cos(alpha), np.sin(alpha)
-    cp, sp = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
-    rz = np.array([[ca, -sa, 0.0], [sa, ca, 0.0], [0.0, 0.0, 1.0]])
-    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, ct, -st], [0.0, st, ct]])
-    return rz @ ry @ rx
+    return _rz(alpha) @ _ry(phi) @ _rx(theta)
 
 
 def angles_from_rotation(r: np.ndarray) -> np.ndarray:
@@ -114,8 +129,20 @@ def rate_matrix(angles) -> np.ndarray:
     """E with omega = E (phi_dot, theta_dot, alpha_dot) (frame A): the columns of
     ``angular_velocity`` for unit rates, (Rz y, Rz Ry x, z)."""
     phi, _, alpha = angles
-    rz = rotation(0.0, 0.0, alpha)
-    rzy = rotation(phi, 0.0, alpha)
+    rz = _rz(alpha)
+    return _rate_columns(rz @ _RY0 @ _RX0, rz @ _ry(phi) @ _RX0)  # rotation(0, 0, alpha), (phi, 0, alpha)
+
+
+def rotation_and_rate_matrix(angles) -> tuple[np.ndarray, np.ndarray]:
+    """(``rotation(*angles)``, ``rate_matrix(angles)``) with their common factor Rz Ry computed once
+    (the same products, so the same numbers as the two calls)."""
+    phi, theta, alpha = angles
+    rz = _rz(alpha)
+    rzy = rz @ _ry(phi)
+    return rzy @ _rx(theta), _rate_columns(rz @ _RY0 @ _RX0, rzy @ _RX0)
+
+
+def _rate_columns(rz: np.ndarray, rzy: np.ndarray) -> np.ndarray:
     e = np.empty((3, 3))  # C-ordered, as np.column_stack made it (the solver's input layout)
     e[:, 0], e[:, 1], e[:, 2] = rz[:, 1], rzy[:, 0], (0.0, 0.0, 1.0)
     return e
@@ -142,8 +169,10 @@ class AnkleGeometry:
         check_choice("geometry", geometry, GEOMETRIES)
         return cls(foot_points=FOOT_POINTS[geometry].copy(), **kw)
 
-    @property
+    @cached_property
     def foot_com(self) -> np.ndarray:
+        """The foot's centre of mass in frame B (m): ``com``, or the centroid of the foot points
+        (computed once: the fields of this frozen geometry are not meant to change)."""
         return self.foot_points.mean(axis=0) if self.com is None else np.asarray(self.com, float)
 
     # ---- kinematics (eqs. 1-2) --------------------------------------------------------------
@@ -160,9 +189,17 @@ class AnkleGeometry:
     def structure_matrices(self, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(P^T, Q^T) of eqs. (5)-(6): columns p_i and (R b_i) x p_i (3 x 4 each)."""
         arm = self.foot_points @ r.T
-        vec = arm - self.shank_points
-        p = vec / np.sqrt((vec * vec).sum(axis=1, keepdims=True))
-        return p.T, _cross_rows(arm, p).T
+        # per cable, in scalar arithmetic: the same operations in the same order as the array form
+        # p = vec / sqrt(sum(vec * vec, axis=1)) (numpy sums 3 terms left to right) and
+        # _cross_rows(arm, p), without a dozen array operations on 4 x 3 arrays
+        p_rows, q_rows = [], []
+        for (x, y, z), (ax, ay, az) in zip(arm.tolist(), self.shank_points.tolist(), strict=True):
+            vx, vy, vz = x - ax, y - ay, z - az
+            n = math.sqrt(vx * vx + vy * vy + vz * vz)
+            px, py, pz = vx / n, vy / n, vz / n
+            p_rows.append((px, py, pz))
+            q_rows.append((y * pz - z * py, z * px - x * pz, x * py - y * px))
+        return np.array(p_rows).T, np.array(q_rows).T
 
     def cable_velocities(self, r: np.ndarray, omega: np.ndarray) -> np.ndarray:
         """dl_i/dt = p_i . (omega x R b_i) = ((R b_i) x p_i) . omega (Figure 6, cable velocity block)."""

@@ -627,8 +627,13 @@ class CableAnkleRehabEnv(ControlledEnv):
         f_r = self.ankle.ankle_reaction()
         lo, hi = self._rom_bounds
         out = any(x < a or x > b for x, a, b in zip(q.tolist(), lo, hi, strict=True))  # NaN: inside
-        return SafetySample(ankle_load=math.sqrt(f_r.dot(f_r)), tension_max=float(tensions.max()),
-                            tension_min=float(tensions.min()), out_of_rom=out, angles=q, tensions=tensions)
+        tl = tensions.tolist()
+        if math.isnan(sum(tl)):  # numpy's max and min propagate a NaN; Python's do not
+            t_max, t_min = float(tensions.max()), float(tensions.min())
+        else:
+            t_max, t_min = max(tl), min(tl)
+        return SafetySample(ankle_load=math.sqrt(f_r.dot(f_r)), tension_max=t_max, tension_min=t_min,
+                            out_of_rom=out, angles=q, tensions=tensions)
 
     def _scenario_classical_command(self) -> np.ndarray:
         t, dt = self.time, self.control_dt
@@ -670,8 +675,9 @@ class CableAnkleRehabEnv(ControlledEnv):
 
     def _scenario_obs_values(self) -> dict[str, float]:
         m, q_ref = self.measurement, self._reference_now()
-        values = [*(q_ref - m.angles), *m.angles, *m.rates, *(self._pose_lengths(q_ref) - m.lengths),
-                  *m.tensions, *self.classical_command, m.ankle_load, *m.moment, q_ref[0],
+        values = [*(q_ref - m.angles).tolist(), *m.angles.tolist(), *m.rates.tolist(),
+                  *(self._pose_lengths(q_ref) - m.lengths).tolist(), *m.tensions.tolist(),
+                  *self.classical_command.tolist(), m.ankle_load, *m.moment.tolist(), float(q_ref[0]),
                   self.time / self.duration]
         return dict(zip(self.obs_names, values, strict=True))
 
@@ -690,10 +696,11 @@ class CableAnkleRehabEnv(ControlledEnv):
     def _scenario_reward_terms(self, command: np.ndarray) -> dict[str, float]:
         dt, s = self.control_dt, self.safety
         e = (self._reference_now() - s.angles) / _DEG
-        tau = self.ankle.motor_torques(s.tensions)
+        # sum((tau / 0.5)^2) in scalar arithmetic: numpy squares by x * x and sums 4 terms left to right
+        effort = sum((x / 0.5) * (x / 0.5) for x in self.ankle.motor_torques(s.tensions).tolist())
         terms = {
             "tracking": -float(e @ e) * dt,
-            "effort": -self.effort_weight * float(np.sum((tau / 0.5) ** 2)) * dt,
+            "effort": -self.effort_weight * effort * dt,
             "ankle_load": (-self.limit_penalty * (s.ankle_load / self.ankle_load_limit - 1.0) * dt
                            if s.ankle_load > self.ankle_load_limit else 0.0),
             "tension": (-self.limit_penalty * (s.tension_max / self.tension_limit - 1.0) * dt

@@ -24,6 +24,7 @@ All controllers are pure: they receive errors and return forces.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,8 +95,35 @@ def frequency_response(num, den, w, dt: float) -> np.ndarray:
     return np.polyval(np.asarray(num)[::-1], x) / np.polyval(np.asarray(den)[::-1], x)
 
 
+def _channel_values(x, channels: int) -> list[float]:
+    """``x`` (a number, or one per channel) as a list of ``channels`` floats."""
+    v = np.asarray(x, dtype=float)
+    if v.ndim == 0:
+        return [float(v)] * channels
+    if v.shape != (channels,):
+        raise ValueError(f"expected a number or {channels} values (one per channel), got shape {v.shape}")
+    return v.tolist()
+
+
+def _dot(c: list[float], v: list[float]) -> float:
+    """sum_i c_i v_i in floats, grouped as NumPy's matrix products on this filter's tiny arrays group
+    it (OpenBLAS's gemv: from 0, blocks of four summed in pairs, then the rest one by one), so the
+    filter gives the bits it gave as ``num @ x``; it equals them for up to 7 terms (orders <= 6),
+    tests/controllers/test_hybrid.py."""
+    s, n = 0.0, len(c)
+    full = n - n % 4
+    for i in range(0, full, 4):
+        s += (c[i] * v[i] + c[i + 1] * v[i + 1]) + (c[i + 2] * v[i + 2] + c[i + 3] * v[i + 3])
+    for i in range(full, n):
+        s += c[i] * v[i]
+    return s
+
+
 class DiscreteFilter:
-    """y_k = (sum_i num_i x_{k-i} - sum_{i>=1} den_i y_{k-i}) / den_0, on several channels."""
+    """y_k = (sum_i num_i x_{k-i} - sum_{i>=1} den_i y_{k-i}) / den_0, on several channels.
+
+    In floats, not NumPy: on 5 taps and 2 channels NumPy's per-call cost is ten times the
+    arithmetic, and the controller runs at every control step (docs/hybrid_2r.md, "Speed")."""
 
     def __init__(self, num, den, channels: int = 1):
         num, den = np.asarray(num, dtype=float), np.asarray(den, dtype=float)
@@ -105,27 +133,38 @@ class DiscreteFilter:
         self.num = np.pad(num, (0, n - num.size)) / den[0]
         self.den = np.pad(den, (0, n - den.size)) / den[0]
         self.channels = int(channels)
-        self._x = np.zeros((n, self.channels))  # row i = x_{k-i}
-        self._y = np.zeros((n, self.channels))
+        self._num, self._den = self.num.tolist(), self.den[1:].tolist()
+        self._x = [[0.0] * n for _ in range(self.channels)]  # per channel: x_k, x_{k-1}, ...
+        self._y = [[0.0] * n for _ in range(self.channels)]  # per channel: y_{k-1}, y_{k-2}, ...
 
     @property
     def dc_gain(self) -> float:
         return float(self.num.sum() / self.den.sum())
 
     def reset(self, x0=0.0) -> None:
-        """Start in the steady state of a constant input ``x0``."""
-        self._x[:] = x0
-        self._y[:] = self.dc_gain * np.asarray(x0, dtype=float)
+        """Start in the steady state of a constant input ``x0`` (a number, or one per channel)."""
+        n, dc = self.num.size, self.dc_gain
+        x0 = _channel_values(x0, self.channels)
+        self._x = [[v] * n for v in x0]
+        self._y = [[dc * v] * n for v in x0]
 
     def update(self, x) -> np.ndarray:
-        self._x[1:] = self._x[:-1]
-        self._x[0] = x
-        self._y[1:] = self._y[:-1]
-        self._y[0] = self.num @ self._x - self.den[1:] @ self._y[1:]
-        return self._y[0].copy()
+        """The outputs y_k for the inputs x_k (a number, or one per channel)."""
+        return np.array(self.update_values(_channel_values(x, self.channels)))
+
+    def update_values(self, x: list[float]) -> list[float]:
+        """``update`` for a list of one float per channel, returning a list."""
+        out = []
+        for c, v in enumerate(x):
+            xs = [v, *self._x[c][:-1]]
+            ys = self._y[c][:-1]
+            y = _dot(self._num, xs) - _dot(self._den, ys)
+            self._x[c], self._y[c] = xs, [y, *ys]
+            out.append(y)
+        return out
 
 
-# ---- loop laws -----------------------------------------------------------------------
+# ---- loop laws (each: update(e) on arrays, update_values(e) on a list of floats per channel) ----
 class FractionalLaw:
     """C(s) = K s^alpha by the 4th-order Padé approximation of the GL series."""
 
@@ -134,12 +173,16 @@ class FractionalLaw:
         self.gain, self.alpha, self.dt = float(gain), float(alpha), float(dt)
         self.num, self.den = fo_transfer_function(gain, alpha, dt, order)
         self._f = DiscreteFilter(self.num, self.den, channels)
+        self.channels = self._f.channels
 
     def reset(self) -> None:
         self._f.reset()
 
     def update(self, e) -> np.ndarray:
         return self._f.update(e)
+
+    def update_values(self, e: list[float]) -> list[float]:
+        return self._f.update_values(e)
 
 
 class PDLaw:
@@ -149,18 +192,24 @@ class PDLaw:
         self.kp, self.kd, self.dt = float(kp), float(kd), float(dt)
         self.num = np.array([kp + kd / dt, -kd / dt])
         self.den = np.array([1.0])
-        self._prev = np.zeros(channels)
+        self.channels = int(channels)
+        self._prev = [0.0] * self.channels
         self._first = True
 
     def reset(self) -> None:
         self._first = True
 
     def update(self, e) -> np.ndarray:
-        e = np.asarray(e, dtype=float)
-        de = np.zeros_like(e) if self._first else (e - self._prev) / self.dt
+        return np.array(self.update_values(_channel_values(e, self.channels)))
+
+    def update_values(self, e: list[float]) -> list[float]:
+        if self._first:
+            de = [0.0] * len(e)
+        else:
+            de = [(v - p) / self.dt for v, p in zip(e, self._prev, strict=True)]
         self._first = False
-        self._prev = e.copy()
-        return self.kp * e + self.kd * de
+        self._prev = list(e)
+        return [self.kp * v + self.kd * d for v, d in zip(e, de, strict=True)]
 
 
 class PILaw:
@@ -170,22 +219,28 @@ class PILaw:
         self.kp, self.ki, self.dt = float(kp), float(ki), float(dt)
         self.num = np.array([kp + ki * dt, -kp])
         self.den = np.array([1.0, -1.0])
-        self._int = np.zeros(channels)
+        self.channels = int(channels)
+        self._int = [0.0] * self.channels
 
     def reset(self) -> None:
-        self._int[:] = 0.0
+        self._int = [0.0] * self.channels
 
     def update(self, e) -> np.ndarray:
-        e = np.asarray(e, dtype=float)
-        self._int = self._int + e * self.dt
-        return self.kp * e + self.ki * self._int
+        return np.array(self.update_values(_channel_values(e, self.channels)))
+
+    def update_values(self, e: list[float]) -> list[float]:
+        self._int = [i + v * self.dt for i, v in zip(self._int, e, strict=True)]
+        return [self.kp * v + self.ki * i for v, i in zip(e, self._int, strict=True)]
 
 
 # ---- the hybrid controller -----------------------------------------------------------
 def constrained_jacobian(q, r1: float, r2: float, theta: float) -> np.ndarray:
-    """J_c(q) of eq. 4: d[x_c, y_c]/dq in the surface frame of angle theta."""
-    c1, c12 = np.cos(theta - q[0]), np.cos(theta - q[0] - q[1])
-    s1, s12 = np.sin(theta - q[0]), np.sin(theta - q[0] - q[1])
+    """J_c(q) of eq. 4: d[x_c, y_c]/dq in the surface frame of angle theta, for the link angles
+    q = (q_1, q_2) (rad). math's sin/cos on floats: numpy's bits at a tenth of the cost (the env
+    evaluates it twice per control step)."""
+    a1 = theta - q[0]
+    a12 = a1 - q[1]
+    c1, c12, s1, s12 = math.cos(a1), math.cos(a12), math.sin(a1), math.sin(a12)
     return np.array([
         [-r1 * c1 - r2 * c12, -r2 * c12],
         [r1 * s1 + r2 * s12, r2 * s12],
@@ -207,6 +262,12 @@ class HybridController:
         self.gains = gains
         self.dt = float(dt)
         self.selection = np.asarray(selection, dtype=float)
+        if self.selection.shape != (2, 2):
+            raise ValueError(f"the selection matrix S must be 2 x 2, got shape {self.selection.shape}")
+        # S and I - S as floats: for the paper's S (entries 0 and 1) every product below is exact, so
+        # the command has the bits of the matrix products it replaces
+        self._s = self.selection.tolist()
+        self._c = (np.eye(2) - self.selection).tolist()
         if gains.kind == "fo":
             self.position_law = FractionalLaw(gains.kp, gains.p2, dt, 2, order)
             self.force_law = FractionalLaw(gains.kf, gains.f2, dt, 2, order)
@@ -223,11 +284,16 @@ class HybridController:
         self.last_force_output = np.zeros(2)
 
     def command(self, e_pos, e_force, f_ref) -> np.ndarray:
-        s = self.selection
-        up = self.position_law.update(e_pos)
-        uf = self.force_law.update(e_force)
-        self.last_position_output, self.last_force_output = s @ up, (np.eye(2) - s) @ uf
-        return s @ up + (np.eye(2) - s) @ (np.asarray(f_ref, dtype=float) + uf)
+        (s11, s12), (s21, s22) = self._s
+        (c11, c12), (c21, c22) = self._c
+        up1, up2 = self.position_law.update_values(_channel_values(e_pos, 2))
+        uf1, uf2 = self.force_law.update_values(_channel_values(e_force, 2))
+        r1, r2 = _channel_values(f_ref, 2)
+        p1, p2 = s11 * up1 + s12 * up2, s21 * up1 + s22 * up2  # S C_P
+        self.last_position_output = np.array([p1, p2])
+        self.last_force_output = np.array([c11 * uf1 + c12 * uf2, c21 * uf1 + c22 * uf2])  # (I - S) C_F
+        g1, g2 = r1 + uf1, r2 + uf2
+        return np.array([p1 + (c11 * g1 + c12 * g2), p2 + (c21 * g1 + c22 * g2)])
 
 
 def hybrid_controller(name: str, dt: float = 1e-3, order: int = FO_ORDER) -> HybridController:

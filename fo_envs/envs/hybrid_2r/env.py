@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from dataclasses import replace
 from typing import NamedTuple
 
@@ -21,6 +22,7 @@ from fo_envs.envs.hybrid_2r.model import (
     JointParams,
     SimParams,
     Surface,
+    gravity,
 )
 
 PULSES = ("position", "force")
@@ -51,6 +53,23 @@ class Measurement(NamedTuple):
     joint_velocities: np.ndarray  #: dq/dt (rad/s)
     constrained_position: np.ndarray  #: {x_c, y_c} (m) from the measured q
     contact_force: float  #: F_c (N), MuJoCo's contact force (an ideal force sensor)
+
+
+def solve_2x2(a11: float, a12: float, a21: float, a22: float, b1: float, b2: float) -> tuple[float, float]:
+    """x with [[a11, a12], [a21, a22]] x = [b1, b2], in floats, as LAPACK's dgesv (``np.linalg.solve``)
+    computes it: partial pivoting (swap rows if |a21| > |a11|), the multiplier l = a21 (1 / a11), then
+    the two triangular solves with divisions. The same bits as ``np.linalg.solve`` (tested) at a tenth
+    of its cost on a 2 x 2; a singular matrix raises ``LinAlgError`` as it does."""
+    if abs(a21) > abs(a11):
+        a11, a12, a21, a22, b1, b2 = a21, a22, a11, a12, b2, b1
+    if a11 == 0.0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    lower = a21 * (1.0 / a11) if abs(a11) >= sys.float_info.min else a21 / a11
+    u22 = a22 - lower * a12
+    if u22 == 0.0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    x2 = (b2 - lower * b1) / u22
+    return (b1 - a12 * x2) / a11, x2
 
 
 def step_response_metrics(t, r, t_on: float, t_off: float, amplitude: float,
@@ -368,47 +387,56 @@ class HybridForce2REnv(ControlledEnv):
         self.measured_error = e
         f = self.controller.command(np.array([0.0, e[0]]), np.array([e[1], 0.0]),
                                     np.array([f_d, 0.0]))
-        return f + np.linalg.solve(self._command_jacobian().T, self.arm.gravity(m.joint_angles))
+        # f + J_c^-T G(q_k): the gravity compensation in the surface frame
+        (j11, j12), (j21, j22) = self._command_jacobian().tolist()
+        g1, g2 = gravity(self.arm.params, m.joint_angles.tolist()).tolist()
+        return f + np.array(solve_2x2(j11, j21, j12, j22, g1, g2))
 
     def _command_jacobian(self) -> np.ndarray:
         """J_c(q_k) of eq. 4 at the latest measured link angles (those the command was computed from)."""
         p = self.arm.params
-        return constrained_jacobian(self.measurement.joint_angles, p.r1, p.r2, self.surface.theta)
+        return constrained_jacobian(self.measurement.joint_angles.tolist(), p.r1, p.r2, self.surface.theta)
 
     def _actuator_command(self, command: np.ndarray) -> np.ndarray:
         """The joint torques tau = J_c(q_k)^T f for the Cartesian command f (eq. 4)."""
-        return self._command_jacobian().T @ command
+        (j11, j12), (j21, j22) = self._command_jacobian().tolist()
+        f1, f2 = command.tolist()
+        return np.array([j11 * f1 + j21 * f2, j12 * f1 + j22 * f2])  # numpy's J.T @ f, term by term
 
     def _scenario_obs_values(self) -> dict[str, float]:
-        q, qd, xc, fc = self.measurement
-        e, de = self.measured_error, self.error_rate
+        # floats throughout (numpy's element-wise operations on 2-vectors, term by term: the same bits)
+        m = self.measurement
+        (q1, q2), (qd1, qd2), (xc, yc) = (m.joint_angles.tolist(), m.joint_velocities.tolist(),
+                                          m.constrained_position.tolist())
+        (e_y, e_f), (de_y, de_f) = self.measured_error.tolist(), self.error_rate.tolist()
         y_d, f_d = self.reference(self.time)
-        dq = q - self.q_op
-        gap = self.arm.motor_angles() - self.arm.joint_angles()
-        u = self.classical_command
-        return {"e_y": e[0], "de_y": de[0], "e_f": e[1], "de_f": de[1], "y_c": xc[1] - self.xc_op[1],
-                "x_c": xc[0] - self.xc_op[0], "f_c": fc, "q_1": dq[0], "q_2": dq[1], "dq_1": qd[0],
-                "dq_2": qd[1], "gap_1": gap[0], "gap_2": gap[1], "f_n_c": u[0], "f_t_c": u[1],
-                "y_ref": y_d - self.xc_op[1], "f_ref": f_d - self.surface.preload,
+        (q1_op, q2_op), (xc_op, yc_op) = self.q_op.tolist(), self.xc_op.tolist()
+        (m1, m2), (l1, l2) = self.arm.motor_angles().tolist(), self.arm.joint_angle_values()
+        u1, u2 = self.classical_command.tolist()
+        return {"e_y": e_y, "de_y": de_y, "e_f": e_f, "de_f": de_f, "y_c": yc - yc_op,
+                "x_c": xc - xc_op, "f_c": m.contact_force, "q_1": q1 - q1_op, "q_2": q2 - q2_op, "dq_1": qd1,
+                "dq_2": qd2, "gap_1": m1 - l1, "gap_2": m2 - l2, "f_n_c": u1, "f_t_c": u2,
+                "y_ref": y_d - yc_op, "f_ref": f_d - self.surface.preload,
                 "pulse_on": float(self.pulse_on(self.time)), "phase": self.time / self.duration}
 
     def _scenario_record(self, command: np.ndarray, t: float) -> None:
         y_d, f_d = self.reference(t)
-        yc = self.arm.constrained_position(self.arm.joint_angles())[1]
+        yc = self.arm.constrained_coordinates(*self.arm.joint_angle_values())[1]
         fc = self.arm.contact_force()
         self.metrics.add(t, (y_d - yc, f_d - fc), command)
-        self.samples.append((t, yc - self.xc_op[1], fc))
+        self.samples.append((t, yc - float(self.xc_op[1]), fc))
 
     def _scenario_reward_terms(self, command: np.ndarray) -> dict[str, float]:
         t = self.time
         y_d, f_d = self.reference(t)
-        yc = self.arm.constrained_position(self.arm.joint_angles())[1]
+        yc = self.arm.constrained_coordinates(*self.arm.joint_angle_values())[1]
         fc = self.arm.contact_force()
         dt = self.control_dt
+        u1, u2 = (command / self.effort_scale).tolist()
         terms = {
             "tracking": -(((y_d - yc) / self.position_scale) ** 2
                           + ((f_d - fc) / self.force_scale) ** 2) * dt,
-            "effort": -self.effort_weight * float(np.sum((command / self.effort_scale) ** 2)) * dt,
+            "effort": -self.effort_weight * (u1 * u1 + u2 * u2) * dt,  # numpy's sum of squares
             "contact": -self.contact_penalty * dt if fc <= 0.0 else 0.0,
             "force_peak": (-self.force_penalty * (fc / self.force_limit - 1.0) * dt
                            if fc > self.force_limit else 0.0),

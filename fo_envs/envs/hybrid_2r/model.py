@@ -24,6 +24,7 @@ the J terms.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import mujoco
@@ -122,10 +123,14 @@ def coriolis(p: Arm2RParams, q, qd) -> np.ndarray:
     return np.array([-b * qd[1] ** 2 - 2 * b * qd[0] * qd[1], b * qd[0] ** 2])
 
 
+# The per-step functions below (gravity, forward_kinematics, tip_xy) take the two link angles
+# and use math's sin/cos on floats: the same operations in the same order as numpy's element-wise
+# ones, so the same bits (the episode hashes of tests/envs/test_hybrid_2r_contract.py hold it), at a
+# tenth of the cost on 2-vectors (docs/hybrid_2r.md, "Speed").
 def gravity(p: Arm2RParams, q) -> np.ndarray:
-    """G(q) of eq. 2c."""
-    c1, c12 = np.cos(q[0]), np.cos(q[0] + q[1])
-    return p.g * np.array([(p.m1 + p.m2) * p.r1 * c1 + p.m2 * p.r2 * c12, p.m2 * p.r2 * c12])
+    """G(q) of eq. 2c, for the link angles q = (q_1, q_2) (rad)."""
+    c1, c12 = math.cos(q[0]), math.cos(q[0] + q[1])
+    return np.array([p.g * ((p.m1 + p.m2) * p.r1 * c1 + p.m2 * p.r2 * c12), p.g * (p.m2 * p.r2 * c12)])
 
 
 def jacobian(p: Arm2RParams, q) -> np.ndarray:
@@ -139,11 +144,14 @@ def jacobian(p: Arm2RParams, q) -> np.ndarray:
 
 
 def forward_kinematics(p: Arm2RParams, q) -> np.ndarray:
-    """Tip position [x, y] (m)."""
-    return np.array([
-        p.r1 * np.cos(q[0]) + p.r2 * np.cos(q[0] + q[1]),
-        p.r1 * np.sin(q[0]) + p.r2 * np.sin(q[0] + q[1]),
-    ])
+    """Tip position [x, y] (m) for the link angles q = (q_1, q_2) (rad)."""
+    return np.array(tip_xy(p, q[0], q[1]))
+
+
+def tip_xy(p: Arm2RParams, q1: float, q2: float) -> tuple[float, float]:
+    """``forward_kinematics`` as a pair of floats."""
+    q12 = q1 + q2
+    return p.r1 * math.cos(q1) + p.r2 * math.cos(q12), p.r1 * math.sin(q1) + p.r2 * math.sin(q12)
 
 
 def inverse_kinematics(p: Arm2RParams, xy, elbow: float = 1.0) -> np.ndarray:
@@ -320,6 +328,14 @@ class Hybrid2RArm:
         self._tip = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "tip")
         self._plate = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "plate")
         self._site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "tip")
+        # Only the tip and the plate collide (build_xml gives no other geom a contype or conaffinity),
+        # so every contact is theirs and contact_force needs no geom check per contact
+        collide = np.nonzero(m.geom_contype | m.geom_conaffinity)[0]
+        assert sorted(collide.tolist()) == sorted((self._tip, self._plate)), collide
+        self._contact_result = np.zeros(6)
+        self._q_index = tuple(int(i) for i in self._q)
+        #: the surface frame as floats (n_x, n_y, t_x, t_y): normal, then tangent (theta is fixed)
+        self._frame = (*self.surface.normal.tolist(), *self.surface.tangent.tolist())
         self.q_op = inverse_kinematics(self.params, self.surface.operating_point)
 
     # ---- parameters changed after construction ---------------------------------------
@@ -366,25 +382,38 @@ class Hybrid2RArm:
 
     def constrained_position(self, q) -> np.ndarray:
         """[x_c, y_c] of the tip in the surface frame (m)."""
-        return surface_coordinates(self.surface, self.forward_kinematics(q))
+        return np.array(self.constrained_coordinates(q[0], q[1]))
+
+    def constrained_coordinates(self, q1: float, q2: float) -> tuple[float, float]:
+        """``constrained_position`` as a pair of floats: ``surface_coordinates`` of ``tip_xy``, the
+        same products and sums (n_x x + n_y y, t_x x + t_y y), so the same bits."""
+        x, y = tip_xy(self.params, q1, q2)
+        nx, ny, tx, ty = self._frame
+        return nx * x + ny * y, tx * x + ty * y
 
     # ---- state -----------------------------------------------------------------
     def joint_angles(self) -> np.ndarray:
-        return self.data.qpos[self._q].copy()
+        return self.data.qpos[self._q]  # a copy (an index array)
+
+    def joint_angle_values(self) -> tuple[float, float]:
+        """``joint_angles`` as a pair of floats."""
+        qpos = self.data.qpos
+        i1, i2 = self._q_index
+        return float(qpos[i1]), float(qpos[i2])
 
     def joint_velocities(self) -> np.ndarray:
-        return self.data.qvel[self._v].copy()
+        return self.data.qvel[self._v]  # a copy (an index array)
 
     def motor_angles(self) -> np.ndarray:
         """Motor-side angles q_m (equal to q for the ideal model)."""
         if self.joint_model == "ideal":
             return self.joint_angles()
-        return self.data.qpos[self._qm].copy()
+        return self.data.qpos[self._qm]  # a copy (an index array)
 
     def motor_velocities(self) -> np.ndarray:
         if self.joint_model == "ideal":
             return self.joint_velocities()
-        return self.data.qvel[self._vm].copy()
+        return self.data.qvel[self._vm]
 
     def surface_displacement(self) -> float:
         """x_c of eq. 3: how far the surface has been pushed from rest (m)."""
@@ -396,14 +425,11 @@ class Hybrid2RArm:
 
     def contact_force(self) -> float:
         """Normal force F_c (N) between tip and surface; 0 when they are apart."""
-        d = self.data
-        res = np.zeros(6)
+        d, res = self.data, self._contact_result
         f = 0.0
-        for i in range(d.ncon):
-            c = d.contact[i]
-            if {c.geom1, c.geom2} == {self._tip, self._plate}:
-                mujoco.mj_contactForce(self.model, d, i, res)
-                f += res[0]
+        for i in range(d.ncon):  # all tip-plate contacts (see __init__)
+            mujoco.mj_contactForce(self.model, d, i, res)
+            f += res[0]
         return float(f)
 
     def set_state(self, q, qd=(0.0, 0.0), motor_offset=(0.0, 0.0), x_c: float | None = None) -> None:

@@ -17,24 +17,20 @@ class EnvSpec:
     max_episode_steps: int
     paper: str
     scenario: str  # name used by `fo-envs reproduce`
-    #: an env on the scenario contract (issue 15) declares its controllers and default on its
-    #: class, read from there (``controllers``, ``default_controller``); the envs not migrated yet
-    #: list them here until they are
-    listed_controllers: tuple[str, ...] = ()
-    listed_default_controller: str = ""
 
     @property
     def env_class(self) -> type:
         """The env's class (imported on first use: ``import fo_envs`` stays light)."""
         return load_env_creator(self.entry_point)
 
+    # every env declares its controllers and default on its class (the scenario contract, issue 15)
     @property
     def controllers(self) -> tuple[str, ...]:
-        return self.listed_controllers or tuple(self.env_class.controllers)
+        return tuple(self.env_class.controllers)
 
     @property
     def default_controller(self) -> str:
-        return self.listed_default_controller or self.env_class.default_controller
+        return self.env_class.default_controller
 
 
 ENVS: dict[str, EnvSpec] = {

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -62,22 +63,49 @@ class Param:
         return dataclasses.replace(self, **changes)
 
     # ---- what is allowed, in words (error messages and the Arguments table) -----------------
-    def allowed(self) -> str:
+    def _each(self) -> str:
+        """What each value must be: the choices, or the type and bounds (no unit, shape or None)."""
         if self.choices is not None:
-            text = ", ".join(map(repr, self.choices))
-        elif self.type is float or self.type is int:
+            return ", ".join(map(repr, self.choices))
+        if self.type is float or self.type is int:
             bounds = [f"{op} {_num(v)}" for op, v in ((">", self.gt), (">=", self.ge), ("<", self.lt),
                                                       ("<=", self.le), ("!=", self.ne)) if v is not None]
-            text = " and ".join(["finite", *bounds])
-            if self.type is int:
-                text = text.replace("finite", "a whole number", 1)
-        else:
-            text = {bool: "True or False", str: "any string"}.get(self.type) or f"a {self.type.__name__}"
+            return " and ".join(["a whole number" if self.type is int else "finite", *bounds])
+        return {bool: "True or False", str: "any string"}.get(self.type) or f"a {self.type.__name__}"
+
+    def _shape_text(self) -> str:
         if self.shape == PER_ACTUATOR:
-            text += ", one value or one per actuator"
-        elif self.shape is not None:
-            text += f", one value or {self.shape} values" if self.broadcast else f", {self.shape} values"
-        return text + (", or None" if self.optional else "")
+            return ", one value or one per actuator"
+        if self.shape is not None:
+            return f", one value or {self.shape} values" if self.broadcast else f", {self.shape} values"
+        return ""
+
+    def allowed(self) -> str:
+        """What is allowed, without the unit (the Arguments table has a Unit column)."""
+        return self._each() + self._shape_text() + (", or None" if self.optional else "")
+
+    def _unit(self) -> str:
+        """The unit, for numbers (a class type's unit, e.g. a Mapping of angles, is its content's)."""
+        return self.unit if self.type in (float, int) else ""
+
+    def _requirement(self, shape_text: str) -> str:
+        """``_each()`` with the unit where it reads: after a bound ("> 0 s"), else after the
+        shape ("finite, 3 values in deg"); then ``shape_text``; then "or None"."""
+        each, unit = self._each(), self._unit()
+        if unit and each[-1:].isdigit():
+            each, unit = f"{each} {unit}", ""
+        return each + shape_text + (f" in {unit}" if unit else "") + (", or None" if self.optional else "")
+
+    def _count_requirement(self, n: int, lead: str) -> str:
+        """"3 values each finite in deg", "3 values or one, each finite and > 0 N m" (``lead`` ""
+        or "a sequence of ")."""
+        each, unit = self._each(), self._unit()
+        each = f"{each} {unit}" if unit and each[-1:].isdigit() else (f"{each} in {unit}" if unit else each)
+        either = (" or one," if lead == "" else " or one value,") if self._broadcasts() else ""
+        return f"{lead}{n} values{either} each {each}" + (", or None" if self.optional else "")
+
+    def _broadcasts(self) -> bool:
+        return self.shape == PER_ACTUATOR or self.broadcast
 
     def type_name(self) -> str:
         base = (" | ".join(t.__name__ for t in self.type) if isinstance(self.type, tuple)
@@ -98,37 +126,46 @@ class Param:
         if self.shape is None:
             return self._check_one(value, value)
         n = n_actuators if self.shape == PER_ACTUATOR else self.shape
-        if ((self.shape == PER_ACTUATOR or self.broadcast) and np.ndim(value) == 0
-                and not isinstance(value, str)):
+        if self._broadcasts() and np.ndim(value) == 0 and not isinstance(value, str):
             return self._check_one(value, value)
         if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__"):
-            raise TypeError(self._message(value, f"a sequence of {n} values"))
+            raise TypeError(self._message(value, self._count_requirement(n, "a sequence of "),
+                                          wrong_type=value))
         if len(value) != n:
-            raise ValueError(self._message(value, f"{n} values ({self.allowed()}); got {len(value)}"))
-        return tuple(self._check_one(v, value) for v in value)
+            got = f"{len(value)} value" + ("" if len(value) == 1 else "s")
+            raise ValueError(f"{self.name} must be {self._count_requirement(n, '')}, got {value!r} ({got})")
+        return tuple(self._check_one(v, value, n) for v in value)
 
-    def _check_one(self, v, whole):
+    def _check_one(self, v, whole, n: int = 0):
+        """One value ``v``; ``whole`` is what the user gave: ``v`` itself, or the sequence of n it is in."""
+        in_sequence = v is not whole
+        # a scalar given where one value may stand for all is judged alone: "> 0", not "3 values"
+        requirement = self._requirement(self._shape_text() if in_sequence else "")
+        if self.type is int and self.choices is None:  # "a whole number and >= 0" says the type
+            type_requirement = requirement
+        else:  # "finite and > 0 s" does not say "a number"
+            type_requirement = ("a whole number, " if self.type is int
+                                else "a real number, " if self.type is float else "") + requirement
         if isinstance(self.type, tuple):  # a choice among values of several types: 1-4 or "random"
             kinds = tuple(k for t in self.type for k in ((int, np.integer) if t is int else (t,)))
             if isinstance(v, (bool, np.bool_)) or not isinstance(v, kinds):
-                raise TypeError(self._message(whole, self.allowed()))
+                raise TypeError(self._message(whole, type_requirement, wrong_type=v))
             return check_choice(self.name, v, self.choices)
         if self.type not in (bool, str, int, float):  # an object: a callable, a mapping...
             if not isinstance(v, self.type):
-                raise TypeError(self._message(whole, self.allowed()))
+                raise TypeError(self._message(whole, type_requirement, wrong_type=v))
             return v
         if self.type is bool:
             if not isinstance(v, (bool, np.bool_)):
-                raise TypeError(self._message(whole, "True or False"))
+                raise TypeError(self._message(whole, type_requirement, wrong_type=v))
             return bool(v)
         if self.type is str:
             if not isinstance(v, str):
-                raise TypeError(self._message(whole, self.allowed()))
+                raise TypeError(self._message(whole, type_requirement, wrong_type=v))
             return check_choice(self.name, v, self.choices) if self.choices is not None else v
         number = (int, np.integer) if self.type is int else (int, float, np.integer, np.floating)
         if isinstance(v, (bool, np.bool_)) or not isinstance(v, number):
-            kind = "a whole number" if self.type is int else "a real number"
-            raise TypeError(self._message(whole, f"{kind}, {self.allowed()}"))
+            raise TypeError(self._message(whole, type_requirement, wrong_type=v))
         if self.choices is not None:
             return check_choice(self.name, v, self.choices)
         x = int(v) if self.type is int else float(v)
@@ -137,13 +174,19 @@ class Param:
               and (self.lt is None or x < self.lt) and (self.le is None or x <= self.le)
               and (self.ne is None or x != self.ne))
         if not ok:
-            raise ValueError(self._message(whole, self.allowed()))
+            raise ValueError(self._message(whole, requirement))
         return x
 
-    def _message(self, value, allowed: str) -> str:
-        unit = f" {self.unit}" if self.unit else ""
-        # "<name> must be finite and > 0 <unit>, got ..." (the wording the tests of every env match)
-        return f"{self.name} must be {allowed}{unit}, got {value!r} ({type(value).__name__})"
+    _NO_TYPE = object()
+
+    def _message(self, value, requirement: str, wrong_type=_NO_TYPE) -> str:
+        """"<name> must be <requirement>, got <value as given>", once each; a wrong type adds the
+        type given ("(str)"; in a sequence, which entry: "('a' is a str)")."""
+        text = f"{self.name} must be {requirement}, got {value!r}"
+        if wrong_type is self._NO_TYPE:
+            return text
+        kind = type(wrong_type).__name__
+        return text + (f" ({kind})" if wrong_type is value else f" ({wrong_type!r} is a {kind})")
 
 
 def _num(v: float) -> str:
@@ -206,19 +249,31 @@ class Keywords(Mapping):
         return f"Keywords({self._values!r})"
 
 
+class UnknownOptionWarning(UserWarning):
+    """A PettingZoo env's ``reset(options=...)`` ignored a key it does not declare (see
+    ``check_keywords(unknown="warn")``). ``warnings.simplefilter("error", UnknownOptionWarning)``
+    makes it an error again."""
+
+
 def check_keywords(params: tuple[Param, ...], given: Mapping, *, owner: str, n_actuators: int = 1,
-                   what: str = "keyword argument") -> Keywords:
+                   what: str = "keyword argument", unknown: str = "raise") -> Keywords:
     """Every parameter's value (``given`` or its default), each checked by its ``Param``.
 
     An unknown name raises a ``TypeError`` naming it, its closest valid spelling and every valid
-    name (Python's own message for an unknown keyword names neither)."""
+    name (Python's own message for an unknown keyword names neither). With ``unknown="warn"`` (the
+    PettingZoo envs' reset options: PettingZoo's API lets ``reset`` be given options an env does not
+    know, and its ``parallel_api_test`` passes one) it is ignored with an ``UnknownOptionWarning``
+    saying the same; the declared ones are still checked."""
+    check_choice("unknown", unknown, ("raise", "warn"))
     by_name = {p.name: p for p in params}
-    unknown = [k for k in given if k not in by_name]
-    if unknown:
-        hint = difflib.get_close_matches(unknown[0], by_name, n=1)
-        raise TypeError(f"{owner} got an unknown {what} {unknown[0]!r}"
-                        + (f" (did you mean {hint[0]!r}?)" if hint else "")
-                        + f"; valid: {', '.join(by_name) or 'none'}")
+    for name in (k for k in given if k not in by_name):
+        hint = difflib.get_close_matches(name, by_name, n=1)
+        text = (f"{owner} {'got' if unknown == 'raise' else 'ignores'} an unknown {what} {name!r}"
+                + (f" (did you mean {hint[0]!r}?)" if hint else "")
+                + f"; valid: {', '.join(by_name) or 'none'}")
+        if unknown == "raise":
+            raise TypeError(text)
+        warnings.warn(text, UnknownOptionWarning, stacklevel=3)
     return Keywords({p.name: p.check(given[p.name], n_actuators) if p.name in given else p.default
                      for p in params})
 

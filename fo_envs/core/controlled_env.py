@@ -59,9 +59,8 @@ The scenario contract (issue 15; docs/adding_a_scenario.md). A scenario declares
 ``ObsField`` (``obs_fields``) and its own keywords as a table of ``Param`` (``scenario_params``);
 the base's ``SHARED_PARAMS`` are the keywords every scenario takes. ``ControlledEnv.__init__``
 checks every keyword against the tables, sets up ``EzPickle`` from the keywords as given, and calls
-the scenario's hooks in the order written in ``ControlledEnv``'s docstring. Scenarios not yet
-migrated write their own ``__init__`` and call ``_setup`` (the old path); both paths coexist until
-every scenario is on the contract, then ``_setup`` folds into ``__init__``.
+the scenario's hooks in the order written in ``ControlledEnv``'s docstring. All 8 scenarios are on
+it: none writes an ``__init__``.
 """
 
 from __future__ import annotations
@@ -90,7 +89,7 @@ from fo_envs.core.contract import (
     fill_docstring,
     observation_table,
 )
-from fo_envs.core.validation import check_choice, check_time_steps
+from fo_envs.core.validation import check_time_steps
 
 ACTION_MODES = ("residual", "direct")
 #: ``task`` values: the paper's case, or conditions drawn per episode from the scenario's distribution
@@ -168,10 +167,6 @@ class ControlledEnv(gym.Env, EzPickle):
     ``classical_command``, ``applied_command``, ``task_conditions``, ``time``) or the public,
     documented attributes its scenario sets (e.g. the measurement the controller saw); no hook
     leaves a hidden attribute for a later one.
-
-    Scenarios not yet migrated write their own ``__init__``, set ``self.mj_model``/``self.mj_data``,
-    call ``_setup`` at its end and implement ``_scenario_observation``; the two paths coexist until
-    every scenario is on the contract.
     """
 
     #: the classical controllers (keyword ``controller``) and the default; the registry reads them
@@ -191,7 +186,7 @@ class ControlledEnv(gym.Env, EzPickle):
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        if not cls.controllers:  # the old path: the scenario writes its own __init__
+        if not cls.controllers:  # declares nothing (an abstract class): its __init__ refuses
             return
         own = {p.name for p in cls.scenario_params}
         controller = Param("controller", str, cls.default_controller,
@@ -216,8 +211,10 @@ class ControlledEnv(gym.Env, EzPickle):
         if not cls.params:
             raise TypeError(f"{cls.__name__} declares no controllers: a scenario on the contract "
                             "declares controllers, command_names, obs_fields and scenario_params")
-        kw = check_keywords(cls.params, kwargs, owner=cls.__name__, n_actuators=len(cls.command_names))
-        check_time_steps(kw.control_dt, kw.physics_dt)  # the one relation every scenario has
+        m = len(cls.command_names)
+        kw = check_keywords(cls.params, kwargs, owner=cls.__name__, n_actuators=m)
+        # the one relation every scenario has (each keyword alone passed its Param)
+        _, _, self.n_substeps = check_time_steps(kw.control_dt, kw.physics_dt)
         self._scenario_check(kw)
         EzPickle.__init__(self, **kwargs)
         self.keywords = kw
@@ -225,85 +222,32 @@ class ControlledEnv(gym.Env, EzPickle):
         self.effort_weight = kw.effort_weight
         self.sensor_noise_std = kw.sensor_noise_std
         setup = self._scenario_build(kw)
+        self._check_setup(setup)
         self.mj_model, self.mj_data = setup.model, setup.data
-        self._setup(
-            control_dt=kw.control_dt, physics_dt=kw.physics_dt, n_steps=setup.n_steps,
-            action_mode=kw.action_mode, command_names=cls.command_names,
-            residual_scale=setup.residual_scale, command_scale=setup.command_scale,
-            command_limit=setup.command_limit, obs_names=tuple(f.name for f in cls.obs_fields),
-            render_mode=kw.render_mode, metrics_every_substep=setup.metrics_every_substep,
-            task=kw.task, action_delay=kw.action_delay,
-        )
-        missing = sorted({f.scale for f in cls.obs_fields} - set(setup.obs_scales))
-        if missing:
-            raise TypeError(f"{cls.__name__}._scenario_build gives no value for the observation "
-                            f"scales {missing} (obs_fields name them)")
-        self._obs_scale = np.array([setup.obs_scales[f.scale] for f in cls.obs_fields])
-
-    #: ``render_fps`` is set per instance by ``_setup``: 1 / control_dt (one frame per env step
-    #: plays at real time; baselines.video keeps every k-th frame for a lighter video)
-    metadata = {"render_modes": ["rgb_array"]}
-
-    #: reward given on the step a simulation diverges (the episode then terminates)
-    divergence_penalty: float = 100.0
-
-    def _setup(
-        self,
-        *,
-        control_dt: float,
-        physics_dt: float,
-        n_steps: int,
-        action_mode: str,
-        command_names: tuple[str, ...],
-        residual_scale,
-        command_scale,
-        command_limit,
-        obs_names: tuple[str, ...],
-        render_mode: str | None,
-        metrics_every_substep: bool = False,
-        task: str = "paper",
-        action_delay: int = 0,
-    ) -> None:
-        check_choice("action_mode", action_mode, ACTION_MODES)
-        check_choice("task", task, TASKS)
-        if (isinstance(action_delay, bool) or not isinstance(action_delay, (int, np.integer))
-                or action_delay < 0):
-            raise ValueError(
-                f"action_delay must be a whole number of control periods >= 0, got {action_delay!r}")
-        if render_mode is not None:
-            check_choice("render_mode", render_mode, self.metadata["render_modes"])
-        # the envs call check_time_steps themselves first, before their model uses the steps
-        control_dt, physics_dt, substeps = check_time_steps(control_dt, physics_dt)
-        if int(n_steps) < 1:
-            raise ValueError(f"the episode must last at least one control period ({control_dt} s); "
-                             f"its duration gives {n_steps} steps")
-        m = len(command_names)
-        self.control_dt = float(control_dt)
-        self.physics_dt = float(physics_dt)
-        self.n_substeps = substeps
-        self.n_steps = int(n_steps)
-        self.action_mode = action_mode
-        self.task = task
+        self.control_dt = float(kw.control_dt)
+        self.physics_dt = float(kw.physics_dt)
+        self.n_steps = int(setup.n_steps)
+        self.action_mode = kw.action_mode
+        self.task = kw.task
         self.task_conditions: dict[str, Any] = {}
-        self.action_delay = int(action_delay)
+        self.action_delay = int(kw.action_delay)
         self._pending_commands: deque | None = None
         self._cost_total = 0.0
         self._cost_sums: dict[str, float] = {}
-        self.command_names = tuple(command_names)
-        self.residual_scale = self._per_actuator("residual_scale", residual_scale, m)
-        self.command_scale = self._per_actuator("command_scale", command_scale, m)
-        self.command_limit = (
-            None if command_limit is None else self._per_actuator("command_limit", command_limit, m)
-        )
-        self.obs_names = tuple(obs_names)
-        self.render_mode = render_mode
+        self.command_names = cls.command_names
+        # the scenario's resolved scales and limit (its keywords, or values derived from them)
+        self.residual_scale = self._per_actuator(setup.residual_scale, m)
+        self.command_scale = self._per_actuator(setup.command_scale, m)
+        limit = setup.command_limit
+        self.command_limit = None if limit is None else self._per_actuator(limit, m)
+        self.obs_names = tuple(f.name for f in cls.obs_fields)
+        self._obs_scale = np.array([setup.obs_scales[f.scale] for f in cls.obs_fields])
+        self.render_mode = kw.render_mode
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.control_dt}
-        self.metrics_every_substep = bool(metrics_every_substep)
+        self.metrics_every_substep = bool(setup.metrics_every_substep)
         self.mj_model.opt.timestep = self.physics_dt
         self.action_space = spaces.Box(-1.0, 1.0, shape=(m,), dtype=np.float32)
-        self.observation_space = spaces.Box(
-            -np.inf, np.inf, shape=(len(self.obs_names),), dtype=np.float32
-        )
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(len(self.obs_names),), dtype=np.float32)
         self._renderer = None
         self._step_count = 0
         self._needs_reset = True  # step() before the first reset() is an error, not an AttributeError
@@ -311,11 +255,28 @@ class ControlledEnv(gym.Env, EzPickle):
         self.applied_command = np.zeros(m)
 
     @staticmethod
-    def _per_actuator(name: str, value, m: int) -> np.ndarray:
-        arr = np.broadcast_to(np.asarray(value, dtype=float), (m,)).copy()
-        if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-            raise ValueError(f"{name} must be finite and > 0 for each of the {m} actuators, got {value!r}")
-        return arr
+    def _per_actuator(value, m: int) -> np.ndarray:
+        """``value`` (one number, or one per actuator; checked by its ``Param``) as an array of m."""
+        return np.broadcast_to(np.asarray(value, dtype=float), (m,)).copy()
+
+    def _check_setup(self, setup: ScenarioSetup) -> None:
+        """What ``_scenario_build`` returned is complete: an episode of >= 1 step (a scenario's
+        ``_scenario_check`` refuses a duration shorter than a control period; this is the guard for
+        one that does not) and a value for every observation scale its ``obs_fields`` name."""
+        if int(setup.n_steps) < 1:
+            raise ValueError(f"the episode must last at least one control period "
+                             f"({self.keywords.control_dt} s); its duration gives {setup.n_steps} steps")
+        missing = sorted({f.scale for f in self.obs_fields} - set(setup.obs_scales))
+        if missing:
+            raise TypeError(f"{type(self).__name__}._scenario_build gives no value for the observation "
+                            f"scales {missing} (obs_fields name them)")
+
+    #: ``render_fps`` is set per instance: 1 / control_dt (one frame per env step plays at real time;
+    #: baselines.video keeps every k-th frame for a lighter video)
+    metadata = {"render_modes": ["rgb_array"]}
+
+    #: reward given on the step a simulation diverges (the episode then terminates)
+    divergence_penalty: float = 100.0
 
     # ---- time -------------------------------------------------------------------
     @property
@@ -332,10 +293,9 @@ class ControlledEnv(gym.Env, EzPickle):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         if options is not None and not isinstance(options, dict):
             raise ValueError(f"reset options must be a dict or None, got {type(options).__name__}")
-        if self.params:  # on the contract: the options are declared, and checked like the keywords
-            options = check_keywords(self.reset_options, options or {}, what="reset option",
-                                     owner=f"{type(self).__name__}.reset()",
-                                     n_actuators=len(self.command_names))
+        # the options are declared, and checked like the keywords
+        options = check_keywords(self.reset_options, options or {}, what="reset option",
+                                 owner=f"{type(self).__name__}.reset()", n_actuators=len(self.command_names))
         super().reset(seed=seed)
         self._needs_reset = True  # until this reset has succeeded
         self._step_count = 0
@@ -345,11 +305,11 @@ class ControlledEnv(gym.Env, EzPickle):
         self.task_conditions = (dict(self._scenario_sample_task(self.np_random))
                                 if self.task == "benchmark" else {})
         mujoco.mj_resetData(self.mj_model, self.mj_data)
-        self._scenario_reset(options or {})
+        self._scenario_reset(options)
         mujoco.mj_forward(self.mj_model, self.mj_data)
         self.classical_command = self._scenario_classical_command()
         self.applied_command = np.zeros_like(self.classical_command)
-        obs = self._scenario_observation()
+        obs = self._observation()
         bad = self._state_problem() or self._nonfinite_problem(obs, {}, self.classical_command)
         if bad is not None:
             raise RuntimeError(f"{type(self).__name__} cannot start: {bad} right after reset(); "
@@ -388,7 +348,7 @@ class ControlledEnv(gym.Env, EzPickle):
             self.classical_command = self._scenario_classical_command()
             terms = self._scenario_reward_terms(u)
             terminated = self._scenario_terminated()
-            obs = self._scenario_observation()
+            obs = self._observation()
             cause = self._nonfinite_problem(obs, terms, self.classical_command)
         info: dict[str, Any] = {"time": self.time, "diverged": cause is not None}
         if cause is not None:
@@ -608,11 +568,9 @@ class ControlledEnv(gym.Env, EzPickle):
         """Measure at the current instant and return the classical controller's command."""
         raise NotImplementedError
 
-    def _scenario_observation(self) -> np.ndarray:
-        """The observation: on the contract, ``_scenario_obs_values()`` in ``obs_fields`` order,
-        each divided by its scale (float32). Scenarios on the old path override this."""
-        if not self.obs_fields:
-            raise NotImplementedError
+    def _observation(self) -> np.ndarray:
+        """The observation: ``_scenario_obs_values()`` in ``obs_fields`` order, each divided by its
+        scale (float32)."""
         values = self._scenario_obs_values()
         if self._step_count == 0 and set(values) != set(self.obs_names):  # once per episode
             raise TypeError(f"{type(self).__name__}._scenario_obs_values gives {sorted(values)}; "

@@ -25,7 +25,10 @@ Keywords: ``CableAnkleRehabEnv.params`` (defaults ``mode="cooperative"`` and ``p
 no moment profile under the agent's) and ``patient_scale``, ``patient_effort_weight``
 (``CableAnkleDevicePatientEnv.params``), keyword-only, checked at construction by the same
 declarations; reset option ``patient_moment`` (``reset_options``). An error names the keyword as
-given and this class.
+given and this class. As PettingZoo's API allows (its ``parallel_api_test`` calls
+``reset(options={"options": 1})``), a reset option this env does not declare is ignored with an
+``UnknownOptionWarning`` (``fo_envs.core.contract``) naming it, its closest valid spelling and the
+valid ones; ``patient_moment`` itself is checked as strictly as a keyword.
 """
 
 from __future__ import annotations
@@ -107,7 +110,7 @@ class CableAnkleDevicePatientEnv(ParallelEnv):
         if options is not None and not isinstance(options, dict):
             raise ValueError(f"reset options must be a dict or None, got {type(options).__name__}")
         opts = check_keywords(self.reset_options, options or {}, what="reset option",
-                              owner=f"{type(self).__name__}.reset()", n_actuators=3)
+                              owner=f"{type(self).__name__}.reset()", n_actuators=3, unknown="warn")
         self.agents = list(self.possible_agents)
         # the patient's moment before its first action: in resistive mode the prescribed push by
         # default, so the device starts in equilibrium with it

@@ -13,7 +13,10 @@ an action for every live agent and no other: a missing or unknown (or departed) 
 
 Keywords and reset options are the single-agent env's (``CableFailureRecoveryEnv.params``,
 ``reset_options``: none), keyword-only, checked by the same declarations; an error names the
-keyword as given and this class.
+keyword as given and this class. As PettingZoo's API allows (its ``parallel_api_test`` calls
+``reset(options={"options": 1})``), a reset option this env does not declare is ignored with an
+``UnknownOptionWarning`` (``fo_envs.core.contract``) naming it, its closest valid spelling and the
+valid ones; the single-agent env, a Gymnasium env, refuses it (``TypeError``).
 """
 
 from __future__ import annotations
@@ -63,12 +66,14 @@ class CableFailureParallelEnv(ParallelEnv):
         return {a: np.concatenate([obs, self._eye[AGENTS.index(a)]]).astype(np.float32) for a in self.agents}
 
     def reset(self, seed: int | None = None, options: dict | None = None):
-        if options is not None:  # the single env's options (none), reported as this env's
-            if not isinstance(options, dict):
-                raise ValueError(f"reset options must be a dict or None, got {type(options).__name__}")
-            check_keywords(CableFailureRecoveryEnv.reset_options, options, what="reset option",
-                           owner=f"{type(self).__name__}.reset()", n_actuators=len(AGENTS))
-        obs, info = self.env.reset(seed=seed, options=options)
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"reset options must be a dict or None, got {type(options).__name__}")
+        # the single env's options (none), reported as this env's; unknown ones warned of, not passed on
+        known = {p.name for p in CableFailureRecoveryEnv.reset_options}
+        check_keywords(CableFailureRecoveryEnv.reset_options, options or {}, what="reset option",
+                       owner=f"{type(self).__name__}.reset()", n_actuators=len(AGENTS), unknown="warn")
+        passed = {k: v for k, v in (options or {}).items() if k in known}
+        obs, info = self.env.reset(seed=seed, options=passed)
         self.agents = list(AGENTS)
         return self._observations(obs), {a: dict(info) for a in self.agents}
 

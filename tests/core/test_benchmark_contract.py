@@ -4,7 +4,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from fo_envs.core.controlled_env import ControlledEnv
+from fo_envs.core.contract import ObsField, Param, ScenarioSetup
+from fo_envs.core.controlled_env import SHARED, ControlledEnv
 
 XML = """<mujoco><option gravity="0 0 0"/><worldbody><body name="b"><joint name="x" type="slide"/>
 <geom size="0.1" mass="1"/></body></worldbody><actuator><motor joint="x"/></actuator></mujoco>"""
@@ -14,13 +15,25 @@ class ToyTaskEnv(ControlledEnv):
     """A unit mass PD-driven to a target; ``task="benchmark"`` draws the target and the mass.
     Its one constraint: |x| > 1.05 (overshoot past the largest target)."""
 
-    def __init__(self, task="paper", action_delay=0, noise=0.0):
-        self.mj_model = mujoco.MjModel.from_xml_string(XML)
-        self.mj_data = mujoco.MjData(self.mj_model)
-        self.noise = noise
-        self._setup(control_dt=0.01, physics_dt=0.002, n_steps=60, action_mode="residual",
-                    command_names=("f",), residual_scale=50.0, command_scale=10.0, command_limit=None,
-                    obs_names=("e", "v"), render_mode=None, task=task, action_delay=action_delay)
+    controllers = ("pd",)
+    default_controller = "pd"
+    command_names = ("f",)
+    obs_fields = (ObsField("e", "m", "1", "target - x"), ObsField("v", "m/s", "1", "velocity"))
+    scenario_params = (
+        Param("noise", float, 0.0, "standard deviation of the measured position's noise", unit="m", ge=0),
+        SHARED["control_dt"].replace(default=0.01),
+        SHARED["physics_dt"].replace(default=0.002),
+        SHARED["residual_scale"].replace(default=50.0),
+        SHARED["command_scale"].replace(default=10.0),
+        SHARED["effort_weight"].replace(default=0.0),
+    )
+
+    def _scenario_build(self, kw):
+        model = mujoco.MjModel.from_xml_string(XML)
+        self.noise = kw.noise
+        return ScenarioSetup(model=model, data=mujoco.MjData(model), n_steps=60,
+                             residual_scale=kw.residual_scale, command_scale=kw.command_scale,
+                             command_limit=None, obs_scales={"1": 1.0})
 
     def _scenario_sample_task(self, rng):
         return {"target": float(rng.uniform(0.5, 1.0)), "mass": float(rng.uniform(0.5, 2.0))}
@@ -34,8 +47,8 @@ class ToyTaskEnv(ControlledEnv):
         x = self.mj_data.qpos[0] + (self.np_random.normal(0, self.noise) if self.noise else 0.0)
         return np.array([40.0 * (self.target - x) - 16.0 * self.mj_data.qvel[0]])
 
-    def _scenario_observation(self):
-        return np.array([self.target - self.mj_data.qpos[0], self.mj_data.qvel[0]], dtype=np.float32)
+    def _scenario_obs_values(self):
+        return {"e": self.target - self.mj_data.qpos[0], "v": self.mj_data.qvel[0]}
 
     def _scenario_record(self, command, t):
         pass
@@ -110,9 +123,10 @@ def test_zero_delay_is_bit_identical_to_no_delay_keyword():
     np.testing.assert_array_equal(a, b)
 
 
-@pytest.mark.parametrize("bad", [-1, 1.5, "2", True, None])
-def test_bad_action_delay_is_a_clear_error(bad):
-    with pytest.raises(ValueError, match="action_delay must be a whole number"):
+@pytest.mark.parametrize("bad, error", [(-1, ValueError), (1.5, TypeError), ("2", TypeError),
+                                        (True, TypeError), (None, TypeError)])
+def test_bad_action_delay_is_a_clear_error(bad, error):
+    with pytest.raises(error, match="action_delay must be a whole number"):
         ToyTaskEnv(action_delay=bad)
 
 

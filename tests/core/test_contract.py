@@ -8,6 +8,7 @@ import pickle
 import re
 import sys
 import types
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -29,8 +30,8 @@ def _example_module():
 
 
 EXAMPLE = _example_module()
-#: every env class on the contract: the registered ones, and the docs' example
-CONTRACT_ENVS = [s.env_class for s in ENVS.values() if s.env_class.params] + [EXAMPLE.PendulumPDEnv]
+#: every env class on the contract: the registered ones (all of them), and the docs' example
+CONTRACT_ENVS = [s.env_class for s in ENVS.values()] + [EXAMPLE.PendulumPDEnv]
 
 
 def bad_values(p: Param, n_actuators: int):
@@ -189,11 +190,61 @@ def test_the_base_calls_the_hooks_in_the_documented_order():
     assert calls == [*step, "_scenario_metrics"]
 
 
-def test_old_path_envs_keep_their_own_init():
-    """Until every scenario migrates, an env without declarations writes __init__ and calls _setup."""
+def test_every_registered_env_is_on_the_contract_and_the_old_path_is_gone():
+    """All 8 envs declare their keywords and build through ControlledEnv.__init__ (none writes its
+    own); the old ``_setup``/``_scenario_observation`` path no longer exists; a class that declares
+    nothing is refused."""
+    for spec in ENVS.values():
+        cls = spec.env_class
+        assert cls.params and cls.controllers and cls.obs_fields, cls.__name__
+        assert "__init__" not in vars(cls), f"{cls.__name__} writes its own __init__"
+        assert spec.controllers == cls.controllers and spec.default_controller == cls.default_controller
+    assert not hasattr(ControlledEnv, "_setup") and not hasattr(ControlledEnv, "_scenario_observation")
     assert ControlledEnv.params == ()
     with pytest.raises(TypeError, match="declares no controllers"):
         ControlledEnv()
+
+
+@pytest.mark.parametrize("param, value, error, message", [
+    # a wrong length: the count first, then what each value must be, the value as given and its length
+    (Param("base_angles_deg", float, (0.0, 120.0, 240.0), "angles", unit="deg", shape=3), (240, 120),
+     ValueError, "base_angles_deg must be 3 values each finite in deg, got (240, 120) (2 values)"),
+    (Param("start", float, (0.0, 0.0), "start", unit="m", shape=2), (0.1, 0.5, 0.2),
+     ValueError, "start must be 2 values each finite in m, got (0.1, 0.5, 0.2) (3 values)"),
+    (Param("k", float, 1.0, "k", unit="N/m", gt=0, shape=3, broadcast=True), (1.0,),
+     ValueError, "k must be 3 values or one, each finite and > 0 N/m, got (1.0,) (1 value)"),
+    # a bad value in a sequence: what each must be, the shape, the unit where it reads
+    (Param("base_angles_deg", float, (0.0, 120.0, 240.0), "angles", unit="deg", shape=3), (math.nan, 1, 2),
+     ValueError, "base_angles_deg must be finite, 3 values in deg, got (nan, 1, 2)"),
+    (Param("window", float, (0.0, 1.0), "window", unit="s", ge=0, shape=2, optional=True), (-0.1, 0.1),
+     ValueError, "window must be finite and >= 0 s, 2 values, or None, got (-0.1, 0.1)"),
+    # a wrong type: which entry, and its type
+    (Param("base_angles_deg", float, (0.0, 120.0, 240.0), "angles", unit="deg", shape=3), ("a", 1, 2),
+     TypeError, "base_angles_deg must be a real number, finite, 3 values in deg, got ('a', 1, 2) "
+                "('a' is a str)"),
+    (Param("k", float, 1.0, "k", unit="N/m", gt=0, shape=3, broadcast=True), "1",
+     TypeError, "k must be a sequence of 3 values or one value, each finite and > 0 N/m, got '1' (str)"),
+    # scalars
+    (Param("duration", float, 1.0, "length", unit="s", gt=0), math.nan,
+     ValueError, "duration must be finite and > 0 s, got nan"),
+    (Param("duration", float, 1.0, "length", unit="s", gt=0), "1",
+     TypeError, "duration must be a real number, finite and > 0 s, got '1' (str)"),
+    (Param("offset", float, 0.0, "offset", unit="m"), math.inf,
+     ValueError, "offset must be finite in m, got inf"),
+    (Param("delay", int, 0, "delay", ge=0), 1.5,
+     TypeError, "delay must be a whole number and >= 0, got 1.5 (float)"),
+    (Param("flag", bool, False, "flag"), 1, TypeError, "flag must be True or False, got 1 (int)"),
+    (Param("cable", (int, str), 1, "cable", choices=(1, 2, "random")), True,
+     TypeError, "cable must be 1, 2, 'random', got True (bool)"),
+    (Param("limits", Mapping, None, "limits", unit="deg", optional=True), [(0, 1)],  # no unit on a class
+     TypeError, "limits must be a Mapping, or None, got [(0, 1)] (list)"),
+])
+def test_messages_read_keyword_requirement_and_value_once_each(param, value, error, message):
+    """The one validation path's messages, exact: "<keyword> must be <what is allowed>, got <value as
+    given>" (with the type for a wrong type), each part once (no "3 values (..., 3 values); got 2 deg")."""
+    with pytest.raises(error) as err:
+        param.check(value)
+    assert str(err.value) == message
 
 
 def test_a_broadcast_sequence_takes_one_value_or_exactly_n():

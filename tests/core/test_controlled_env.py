@@ -6,27 +6,42 @@ import pickle
 import mujoco
 import numpy as np
 import pytest
-from gymnasium.utils import EzPickle
 
-from fo_envs.core.controlled_env import ControlledEnv
+from fo_envs.core.contract import ObsField, Param, ScenarioSetup
+from fo_envs.core.controlled_env import SHARED, ControlledEnv
 
 XML = """<mujoco><option gravity="0 0 0"/><worldbody><body name="b"><joint name="x" type="slide"/>
 <geom size="0.1" mass="1"/></body></worldbody><actuator><motor joint="x"/></actuator></mujoco>"""
 
 
-class ToyEnv(ControlledEnv, EzPickle):
+class ToyEnv(ControlledEnv):
     """A unit mass on a slide: PD to x = 1 plus a Python force law ``spring * x`` (qfrc_applied);
-    ``obs_gain`` multiplies the observation (NaN makes it non-finite)."""
+    ``obs_gain`` multiplies the observation (set to NaN after construction, it makes it non-finite;
+    so does a NaN ``spring`` for the force)."""
 
-    def __init__(self, spring=0.0, obs_gain=1.0, command_scale=10.0, start=0.0):
-        EzPickle.__init__(self, spring, obs_gain, command_scale, start)
-        self.mj_model = mujoco.MjModel.from_xml_string(XML)
-        self.mj_data = mujoco.MjData(self.mj_model)
-        self.spring, self.obs_gain, self.start = spring, obs_gain, start
-        self._setup(control_dt=0.01, physics_dt=0.002, n_steps=50, action_mode="residual",
-                    command_names=("f",), residual_scale=1.0, command_scale=command_scale,
-                    command_limit=None, obs_names=("x", "v"), render_mode=None)
+    controllers = ("pd",)
+    default_controller = "pd"
+    command_names = ("f",)
+    obs_fields = (ObsField("x", "m", "1", "position"), ObsField("v", "m/s", "1", "velocity"))
+    scenario_params = (
+        Param("spring", float, 0.0, "stiffness of the Python force law", unit="N/m"),
+        Param("obs_gain", float, 1.0, "factor on the observation"),
+        Param("start", float, 0.0, "starting position", unit="m"),
+        Param("steps", int, 50, "episode length (0: the base's guard)", ge=0),
+        SHARED["control_dt"].replace(default=0.01),
+        SHARED["physics_dt"].replace(default=0.002),
+        SHARED["residual_scale"].replace(default=1.0),
+        SHARED["command_scale"].replace(default=10.0),
+        SHARED["effort_weight"].replace(default=0.0),
+    )
+
+    def _scenario_build(self, kw):
+        model = mujoco.MjModel.from_xml_string(XML)
+        self.spring, self.obs_gain, self.start = kw.spring, kw.obs_gain, kw.start
         self.memory = []  # the controller's memory, which a copy must carry
+        return ScenarioSetup(model=model, data=mujoco.MjData(model), n_steps=kw.steps,
+                             residual_scale=kw.residual_scale, command_scale=kw.command_scale,
+                             command_limit=None, obs_scales={"1": 1.0})
 
     def _scenario_reset(self, options):
         self.mj_data.qpos[0] = self.start
@@ -43,8 +58,8 @@ class ToyEnv(ControlledEnv, EzPickle):
         self.memory.append(x)
         return np.array([20.0 * (1.0 - x) - 5.0 * v + 0.1 * np.mean(self.memory)])
 
-    def _scenario_observation(self):
-        return (self.obs_gain * np.array([self.mj_data.qpos[0], self.mj_data.qvel[0]])).astype(np.float32)
+    def _scenario_obs_values(self):
+        return {"x": self.obs_gain * self.mj_data.qpos[0], "v": self.obs_gain * self.mj_data.qvel[0]}
 
     def _scenario_record(self, command, t):
         pass
@@ -76,7 +91,8 @@ def test_discarded_control_is_divergence():
 @pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")  # inf * 0 after MuJoCo resets
 @pytest.mark.parametrize("spring", [np.nan, np.inf, 1e12])
 def test_bad_python_force_is_divergence(spring):
-    env = ToyEnv(spring=spring, start=0.5)
+    env = ToyEnv(start=0.5)
+    env.spring = spring  # a force law that blows up (the keyword itself refuses NaN and inf)
     env.reset(seed=0)
     _, _, terminated, _, info = env.step(np.zeros(1))
     assert info["diverged"] and terminated, info
@@ -124,14 +140,10 @@ def test_deepcopy_is_the_running_state_and_pickle_a_fresh_env():
 
 
 @pytest.mark.parametrize("kw", [dict(control_dt=0.0), dict(physics_dt=np.nan), dict(control_dt=np.inf),
-                                dict(control_dt=0.01, physics_dt=0.003), dict(n_steps=0)])
-def test_setup_rejects_bad_clocks(kw):
-    env = ToyEnv()
-    args = dict(control_dt=0.01, physics_dt=0.002, n_steps=50, action_mode="residual", command_names=("f",),
-                residual_scale=1.0, command_scale=1.0, command_limit=None, obs_names=("x", "v"),
-                render_mode=None)
+                                dict(control_dt=0.01, physics_dt=0.003), dict(steps=0)])
+def test_construction_rejects_bad_clocks(kw):
     with pytest.raises(ValueError, match="control_dt|physics_dt|control period"):
-        env._setup(**{**args, **kw})
+        ToyEnv(**kw)
 
 
 def test_reset_options_must_be_a_dict():

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test
 
+from fo_envs.core.contract import UnknownOptionWarning
 from fo_envs.envs.ankle.env import CableAnkleRehabEnv, FlexionExercise, Patient
 from fo_envs.multiagent.ankle import CableAnkleDevicePatientEnv
 
@@ -11,16 +12,11 @@ SHORT = FlexionExercise(t_move=1.0, t_hold=0.5)
 
 
 def _api_test(env, num_cycles):
-    """PettingZoo's ``parallel_api_test``. Its first call probes ``reset(options={"options": 1})``,
-    an option our reset refuses by design (test_reset_options_are_checked): that probe, and only
-    it, goes to a plain reset."""
-    reset = env.reset
-
-    def probed_reset(seed=None, options=None):
-        return reset(seed=seed, options=None if options == {"options": 1} else options)
-
-    env.reset = probed_reset
-    parallel_api_test(env, num_cycles=num_cycles)
+    """PettingZoo's ``parallel_api_test``, unmodified. Its first call, ``reset(options={"options": 1})``,
+    checks that reset takes options: the unknown key is ignored with a warning naming it."""
+    with pytest.warns(UnknownOptionWarning, match=r"CableAnkleDevicePatientEnv.reset\(\) ignores an unknown "
+                                                  r"reset option 'options'; valid: patient_moment"):
+        parallel_api_test(env, num_cycles=num_cycles)
 
 
 @pytest.mark.parametrize("mode", ["cooperative", "resistive"])
@@ -99,7 +95,8 @@ def test_benchmark_task_draws_the_exercise_and_plant_and_keeps_the_patient_agent
 # ---- keywords and reset options: the contract's declarations (issue 15) -----------------------------
 @pytest.mark.parametrize("kwargs, error, match", [
     (dict(patient_scale=(0.2, float("nan"), 0.2)), ValueError, r"patient_scale must be finite and > 0"),
-    (dict(patient_scale=(0.2, 0.5)), ValueError, r"patient_scale must be 3 values .*got 2"),
+    (dict(patient_scale=(0.2, 0.5)), ValueError,
+     r"^patient_scale must be 3 values or one, each finite and > 0 N m, got \(0.2, 0.5\) \(2 values\)$"),
     (dict(patient_scale=0.0), ValueError, r"patient_scale must be finite and > 0"),
     (dict(patient_scale="0.5"), TypeError, r"patient_scale must be a sequence of 3 values"),
     (dict(patient_effort_weight=-1.0), ValueError, r"patient_effort_weight must be finite and >= 0"),
@@ -135,11 +132,10 @@ def test_keywords_are_declared_and_keyword_only():
 
 
 @pytest.mark.parametrize("options, error, match", [
-    ({"patient_moment": [0.0, 0.5]}, ValueError, r"patient_moment must be 3 values .*got 2"),
+    ({"patient_moment": [0.0, 0.5]}, ValueError,
+     r"^patient_moment must be 3 values each finite in N m, or None, got \[0.0, 0.5\] \(2 values\)$"),
     ({"patient_moment": [0.0, float("nan"), 0.0]}, ValueError, r"patient_moment must be finite"),
     ({"patient_moment": 0.5}, TypeError, r"patient_moment must be a sequence of 3 values"),
-    ({"patient_momnet": [0.0, 0.5, 0.0]}, TypeError,
-     r"CableAnkleDevicePatientEnv.reset\(\) got an unknown reset option 'patient_momnet' \(did you mean"),
     ([0.0, 0.5, 0.0], ValueError, r"reset options must be a dict or None"),
 ])
 def test_reset_options_are_checked(options, error, match):
@@ -150,3 +146,17 @@ def test_reset_options_are_checked(options, error, match):
     assert env.env.extra_patient_moment.tolist() == [0.0, 0.3, 0.0]
     env.reset(seed=0)  # the default: the prescribed resistance
     assert env.env.extra_patient_moment.tolist() == [0.0, 0.5, 0.0]
+
+
+def test_an_unknown_reset_option_is_ignored_with_a_warning_naming_it_and_the_closest_one():
+    """PettingZoo lets reset take options an env does not know (its API test passes one): a
+    misspelt key is not applied, and the warning says so and what was meant."""
+    env = CableAnkleDevicePatientEnv(mode="resistive", exercise=SHORT)
+    with pytest.warns(UnknownOptionWarning, match=r"^CableAnkleDevicePatientEnv.reset\(\) ignores an unknown "
+                      r"reset option 'patient_momnet' \(did you mean 'patient_moment'\?\); "
+                      r"valid: patient_moment$"):
+        obs, _ = env.reset(seed=0, options={"patient_momnet": [0.0, 0.3, 0.0]})
+    assert env.env.extra_patient_moment.tolist() == [0.0, 0.5, 0.0]  # the default, not the misspelt one
+    np.testing.assert_array_equal(obs["device"], env.reset(seed=0)[0]["device"])
+    with pytest.raises(ValueError, match="patient_moment must be finite"):  # a known one is still checked
+        env.reset(seed=0, options={"patient_moment": [0.0, float("nan"), 0.0]})

@@ -4,20 +4,19 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test
 
+from fo_envs.core.contract import UnknownOptionWarning
 from fo_envs.envs.cdpr.env import CableFailureRecoveryEnv
 from fo_envs.multiagent.cdpr import AGENTS, CableFailureParallelEnv
 
 
 def test_parallel_api():
-    """PettingZoo's ``parallel_api_test``. Its first call probes ``reset(options={"options": 1})``, an
-    option our reset refuses by design (the contract: reset options are declared, this env has none;
-    test_keywords_and_options_are_checked_...): that probe, and only it, goes to a plain reset."""
+    """PettingZoo's ``parallel_api_test``, unmodified. Its first call, ``reset(options={"options": 1})``,
+    checks that reset takes options: the unknown key is ignored with a warning naming it."""
     env = CableFailureParallelEnv(duration=0.6)
-    reset = env.reset
-    env.reset = lambda seed=None, options=None: reset(seed=seed, options=None if options == {"options": 1}
-                                                       else options)
     # 1000 cycles = 0.5 s: cable 1 breaks at 0.25 s, so its agent leaves during the test
-    parallel_api_test(env, num_cycles=1000)
+    with pytest.warns(UnknownOptionWarning, match=r"^CableFailureParallelEnv.reset\(\) ignores an unknown "
+                                                  r"reset option 'options'; valid: none$"):
+        parallel_api_test(env, num_cycles=1000)
 
 
 def test_broken_cable_agent_leaves_and_zero_actions_match_single_agent():
@@ -82,7 +81,7 @@ def test_benchmark_task_the_drawn_cable_agent_leaves():
 def test_keywords_and_options_are_checked_by_the_single_envs_declarations_naming_this_env():
     """The parallel env takes the single env's keywords, keyword-only, through the same declarations:
     an unknown one names CableFailureParallelEnv (and the closest spelling), a bad value names the
-    keyword as given, and reset options (none) are refused by name."""
+    keyword as given, and an unknown reset option (it declares none) is ignored with a warning."""
     import inspect
 
     assert inspect.signature(CableFailureParallelEnv) == inspect.signature(CableFailureRecoveryEnv)
@@ -100,9 +99,13 @@ def test_keywords_and_options_are_checked_by_the_single_envs_declarations_naming
             CableFailureParallelEnv(**kw)
     par = CableFailureParallelEnv(duration=0.01, render_mode="rgb_array")
     assert par.render_mode == "rgb_array" and par.env.keywords.duration == 0.01
-    with pytest.raises(TypeError, match=r"CableFailureParallelEnv.reset\(\) got an unknown reset option "
-                                        r"'broken_cable'; valid: none"):
-        par.reset(seed=0, options={"broken_cable": 2})
+    with pytest.warns(UnknownOptionWarning, match=r"CableFailureParallelEnv.reset\(\) ignores an unknown "
+                                                  r"reset option 'broken_cable'; valid: none"):
+        warned, _ = par.reset(seed=0, options={"broken_cable": 2})
+    np.testing.assert_array_equal(warned["winch_1"], par.reset(seed=0)[0]["winch_1"])  # not applied
+    assert par.env.keywords.broken_cable == 1
+    with pytest.raises(TypeError, match="unknown reset option 'broken_cable'"):  # the Gymnasium env: refused
+        par.env.reset(seed=0, options={"broken_cable": 2})
     with pytest.raises(ValueError, match="reset options must be a dict or None"):
         par.reset(seed=0, options="broken_cable=2")
     obs, _ = par.reset(seed=0, options={})

@@ -256,7 +256,7 @@ class ScaraTrackingEnv(ControlledEnv):
             x0=self.x_ref, displacements=moves, t_mov=kw.t_mov, t_stop=kw.t_stop, alpha=kw.accel_fraction,
         )
         self.setpoint = self.paper_setpoint  # the episode's; the benchmark task draws one per reset
-        self.effort_scale = self._per_actuator("effort_scale", kw.effort_scale, 4)
+        self.effort_scale = self._per_actuator(kw.effort_scale, 4)
         self.max_tracking_error = kw.max_tracking_error
         self.payload_mass, self.payload_mass_range = kw.payload_mass, kw.payload_mass_range
         self.payload = self.payload_mass

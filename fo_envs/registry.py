@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 from gymnasium.envs.registration import load_env_creator, register, registry
 
@@ -17,6 +18,9 @@ class EnvSpec:
     max_episode_steps: int
     paper: str
     scenario: str  # name used by `fo-envs reproduce`
+    #: keyword arguments ``gym.make`` passes: an older version of an id, kept registered, is the
+    #: same class with its old defaults here (docs/adding_a_scenario.md, Versions); {} for the newest
+    kwargs: Mapping = field(default_factory=dict)
 
     @property
     def env_class(self) -> type:
@@ -99,7 +103,8 @@ ENVS: dict[str, EnvSpec] = {
 def register_all() -> None:
     for spec in ENVS.values():
         if spec.env_id not in registry:
-            register(id=spec.env_id, entry_point=spec.entry_point, max_episode_steps=None)
+            register(id=spec.env_id, entry_point=spec.entry_point, max_episode_steps=None,
+                     kwargs=dict(spec.kwargs))
 
 
 def env_spec(env_id: str) -> EnvSpec:

@@ -143,8 +143,23 @@ def test_registry_matches_package():
     for env_id, spec in ENVS.items():
         # no TimeLimit: the env ends its own episode; the spec gives the default's length
         assert gym.spec(env_id).max_episode_steps is None
+        assert gym.spec(env_id).kwargs == dict(spec.kwargs)  # an older version's old defaults, or none
         assert gym.make(env_id).unwrapped.n_steps == spec.max_episode_steps
         assert spec.default_controller in spec.controllers
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_docstring_version_history_names_the_registered_version(env_id):
+    """Gymnasium's rule, ours too (docs/adding_a_scenario.md, Versions): the class behind
+    ``fo_envs/Name-vN`` has a Version History section with an entry for vN."""
+    import inspect
+    import re
+
+    version = re.fullmatch(r"fo_envs/\w+-v(\d+)", env_id).group(1)
+    doc = inspect.getdoc(ENVS[env_id].env_class) or ""
+    assert "## Version History" in doc, f"{env_id}: no Version History in the class docstring"
+    history = doc.split("## Version History", 1)[1].split("\n## ", 1)[0]
+    assert re.search(rf"^[*-] v{version}\b", history, re.M), f"{env_id}: no entry for v{version}:\n{history}"
 
 
 def test_an_episode_longer_than_the_default_is_not_cut_short():

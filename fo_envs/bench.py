@@ -6,18 +6,23 @@ ends), then ``steps`` bare ``mujoco.mj_step(model, data, nstep=n_substeps)``
 calls on the env's own ``mj_model``/``mj_data`` (one env step's worth of physics
 each). ``ratio = env_steps_per_s / physics_only_steps_per_s`` is the share of the
 bare physics speed the env keeps (1 = no overhead). Both loops are warmed up first.
+
+``run_all(steps)`` (``fo-envs bench --all``) measures every registered env the same way, one after
+the other in one process, and prints a table; with ``--json``, one JSON object per env and line (with
+its ``env`` id and ``substeps``) on stdout, the table on stderr. Progress goes to stderr.
 """
 
 from __future__ import annotations
 
 import json
+import sys
 import time
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 
-from fo_envs.registry import register_all
+from fo_envs.registry import ENVS, register_all
 
 DEFAULT_ENV = "fo_envs/ScaraTracking-v0"
 
@@ -39,11 +44,17 @@ def _time_physics(model, data, n_substeps: int, steps: int) -> float:
     return time.perf_counter() - t0
 
 
-def run(env_id: str = DEFAULT_ENV, steps: int = 3000, as_json: bool = False) -> dict[str, float]:
-    """Measure and print; returns ``{"env_steps_per_s", "physics_only_steps_per_s", "ratio"}``."""
+def _check_steps(steps) -> int:
     steps = int(steps)
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
+    return steps
+
+
+def measure(env_id: str = DEFAULT_ENV, steps: int = 3000) -> tuple[dict[str, float], int]:
+    """Time one env; returns (``{"env_steps_per_s", "physics_only_steps_per_s", "ratio"}``,
+    the physics steps per env step)."""
+    steps = _check_steps(steps)
     register_all()
     env = gym.make(env_id, action_mode="residual")
     try:
@@ -70,11 +81,14 @@ def run(env_id: str = DEFAULT_ENV, steps: int = 3000, as_json: bool = False) -> 
         env.close()
     env_rate = steps / env_s
     phys_rate = steps / phys_s
-    result = {
-        "env_steps_per_s": env_rate,
-        "physics_only_steps_per_s": phys_rate,
-        "ratio": env_rate / phys_rate,
-    }
+    return {"env_steps_per_s": env_rate, "physics_only_steps_per_s": phys_rate,
+            "ratio": env_rate / phys_rate}, n_sub
+
+
+def run(env_id: str = DEFAULT_ENV, steps: int = 3000, as_json: bool = False) -> dict[str, float]:
+    """Measure and print; returns ``{"env_steps_per_s", "physics_only_steps_per_s", "ratio"}``."""
+    result, n_sub = measure(env_id, steps)
+    env_rate, phys_rate = result["env_steps_per_s"], result["physics_only_steps_per_s"]
     if as_json:
         print(json.dumps(result))
     else:
@@ -84,3 +98,36 @@ def run(env_id: str = DEFAULT_ENV, steps: int = 3000, as_json: bool = False) -> 
             f"ratio {result['ratio']:.2f} over {steps} steps"
         )
     return result
+
+
+def run_all(steps: int = 3000, as_json: bool = False, env_ids=None) -> list[dict]:
+    """Measure every registered env (or ``env_ids``) in one run; print a table, or with ``as_json``
+    one JSON object per env and line; returns the rows (``{"env", "env_steps_per_s",
+    "physics_only_steps_per_s", "ratio", "substeps"}``)."""
+    steps = _check_steps(steps)
+    ids = list(ENVS) if env_ids is None else list(env_ids)
+    unknown = [i for i in ids if i not in ENVS]
+    if unknown:
+        raise ValueError(f"unknown env id(s) {unknown}; valid: {', '.join(ENVS)}")
+    rows = []
+    for k, env_id in enumerate(ids, 1):
+        print(f"[{k}/{len(ids)}] {env_id}: {steps} env steps, then {steps} bare physics steps ...",
+              file=sys.stderr, flush=True)
+        result, n_sub = measure(env_id, steps)
+        row = {"env": env_id, **result, "substeps": n_sub}
+        rows.append(row)
+        if as_json:
+            print(json.dumps(row), flush=True)
+    # the table also with --json, on stderr: stdout stays one JSON object per line
+    print(format_table(rows, steps), file=sys.stderr if as_json else sys.stdout)
+    return rows
+
+
+def format_table(rows: list[dict], steps: int) -> str:
+    """The Markdown table of ``run_all``'s rows."""
+    lines = [f"env steps/s (residual, zero action) against bare mj_step(nstep=substeps) of the env's own "
+             f"model, {steps} steps each, one run:", "",
+             "| env | env steps/s | bare physics steps/s | ratio | substeps |", "|---|---|---|---|---|"]
+    lines += [f"| {r['env']} | {r['env_steps_per_s']:,.0f} | {r['physics_only_steps_per_s']:,.0f} | "
+              f"{r['ratio']:.3f} | {r['substeps']} |" for r in rows]
+    return "\n".join(lines)

@@ -9,7 +9,7 @@
     fo-envs train ENV_ID [--algo sac|td3|ppo|sbx_sac] [--recipe FILE] [--base NAME] [--steps N]
                  [--seed S | --seeds K ... [--jobs N]] [--out DIR]
     fo-envs reproduce (SCENARIO | --all) [--summary] [--jobs N] [--json] [--out DIR] [--quick]
-    fo-envs bench [ENV_ID] [--steps N] [--json]
+    fo-envs bench [ENV_ID | --all] [--steps N] [--json]
     fo-envs sweep CONFIG --out DIR [--backend local|ray] [--workers N] [--address ADDR]
                  [--search optuna --trials N]
 
@@ -210,12 +210,18 @@ def cmd_reproduce(args, parser) -> int:
 
 
 def cmd_bench(args, parser) -> int:
-    _check_env_id(parser, args.env_id)
+    if args.all and args.env_id is not None:
+        parser.error(f"give an ENV_ID or --all, not both (got {args.env_id!r} and --all)")
+    env_id = args.env_id or "fo_envs/ScaraTracking-v0"
+    _check_env_id(parser, env_id)
     if args.steps < 1:
         parser.error(f"--steps must be >= 1, got {args.steps}")
     from fo_envs import bench
 
-    bench.run(args.env_id, steps=args.steps, as_json=args.json)
+    if args.all:
+        bench.run_all(steps=args.steps, as_json=args.json)
+    else:
+        bench.run(env_id, steps=args.steps, as_json=args.json)
     return 0
 
 
@@ -339,8 +345,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_reproduce, subparser=p)
 
     p = sub.add_parser("bench", help="env steps/s against bare MuJoCo physics")
-    p.add_argument("env_id", metavar="ENV_ID", nargs="?", default="fo_envs/ScaraTracking-v0",
+    p.add_argument("env_id", metavar="ENV_ID", nargs="?", default=None,
                    help=f"one of: {ids} (default: fo_envs/ScaraTracking-v0)")
+    p.add_argument("--all", action="store_true",
+                   help="every registered env in one run: a table (env, env steps/s, bare physics "
+                        "steps/s, ratio); with --json one JSON object per env and line")
     p.add_argument("--steps", type=int, default=3000, help="steps to time (default: %(default)s)")
     p.add_argument("--json", action="store_true",
                    help='print one JSON object {"env_steps_per_s", "physics_only_steps_per_s", "ratio"} '

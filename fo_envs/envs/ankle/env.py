@@ -307,8 +307,16 @@ class CableAnkleRehabEnv(ControlledEnv):
 
     ## Version History
 
+    v0 is the only version: every entry below was made under it, before this project bumped an
+    id's version when a default changes what an episode returns; the next such change registers
+    v1 and keeps v0 registered (docs/adding_a_scenario.md, Versions).
+
     * v0: initial version; task, action_delay and info['cost'] added (sensor_noise_std was
       there); the default (paper) episode is unchanged.
+    * v0, changed under the same id, before ids were versioned: a residual episode's return
+      (the published SAC model, feedforward=False: -117.808 when trained, -120.12 on
+      2026-12-17 with the same MuJoCo; the cause was not isolated); with task="benchmark" the
+      drawn stiffness now adds to a non-zero ankle_stiffness (it replaced it).
     * v0: on the scenario contract (issue 15): keywords are keyword-only and all checked at
       construction (a ``patient`` or ``exercise`` that is not callable, a ``Patient`` field that
       is not finite, an ``exercise`` that does not return two 3-vectors or starts outside

@@ -172,8 +172,16 @@ class HybridForce2REnv(ControlledEnv):
 
     ## Version History
 
-    * v0: initial version. Before any release, the defaults residual_scale (20 -> 1000 N)
-      and contact_penalty (10 -> 1000 per second) changed; classical episodes did not.
+    v0 is the only version: every entry below was made under it, before this project bumped an
+    id's version when a default changes what an episode returns; the next such change registers
+    v1 and keeps v0 registered (docs/adding_a_scenario.md, Versions).
+
+    * v0: initial version (registered 2026-12-13 with residual_scale 20 N and contact_penalty
+      10 per second).
+    * v0, changed under the same id 1.5 h later, before ids were versioned: the defaults
+      residual_scale 20 -> 1000 N and contact_penalty 10 -> 1000 per second without contact;
+      the reward of every episode that loses contact changed (the classical controllers' too),
+      the classical trajectories did not. Under today's rule this is a v1.
     * v0: task, action_delay and info['cost'] added (sensor_noise_std was there); the default
       (paper) episode is unchanged.
     * v0: on the scenario contract (issue 15): keywords are keyword-only and all checked at

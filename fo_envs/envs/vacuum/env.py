@@ -135,6 +135,10 @@ class VacuumGripperGraspEnv(ControlledEnv):
 
     ## Version History
 
+    v0 is the only version: every entry below was made under it, before this project bumped an
+    id's version when a default changes what an episode returns; the next such change registers
+    v1 and keeps v0 registered (docs/adding_a_scenario.md, Versions).
+
     * v0: initial version.
     * v0: task, action_delay, sensor_noise_std and info['cost'] added; the default (paper)
       episode is unchanged. With ``randomize_mass``/``randomize_mu`` the observation's MVF is

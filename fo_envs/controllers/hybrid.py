@@ -289,11 +289,12 @@ class HybridController:
         up1, up2 = self.position_law.update_values(_channel_values(e_pos, 2))
         uf1, uf2 = self.force_law.update_values(_channel_values(e_force, 2))
         r1, r2 = _channel_values(f_ref, 2)
-        p1, p2 = s11 * up1 + s12 * up2, s21 * up1 + s22 * up2  # S C_P
+        # each matrix-vector product from 0.0, as NumPy's: a zero keeps its sign (+0.0) too
+        p1, p2 = 0.0 + (s11 * up1 + s12 * up2), 0.0 + (s21 * up1 + s22 * up2)  # S C_P
         self.last_position_output = np.array([p1, p2])
-        self.last_force_output = np.array([c11 * uf1 + c12 * uf2, c21 * uf1 + c22 * uf2])  # (I - S) C_F
-        g1, g2 = r1 + uf1, r2 + uf2
-        return np.array([p1 + (c11 * g1 + c12 * g2), p2 + (c21 * g1 + c22 * g2)])
+        self.last_force_output = np.array([0.0 + (c11 * uf1 + c12 * uf2), 0.0 + (c21 * uf1 + c22 * uf2)])
+        g1, g2 = r1 + uf1, r2 + uf2  # F_d + C_F
+        return np.array([p1 + (0.0 + (c11 * g1 + c12 * g2)), p2 + (0.0 + (c21 * g1 + c22 * g2))])
 
 
 def hybrid_controller(name: str, dt: float = 1e-3, order: int = FO_ORDER) -> HybridController:

@@ -130,7 +130,7 @@ def test_cli_train_then_eval(tmp_path):
                           capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     side = json.loads((tmp_path / "agents" / f"{NAME}.json").read_text())
-    assert side["command"].startswith(f"fo-envs train {ENV_ID} --algo sbx_sac --base pdd --steps 1200")
+    assert side["algo"] == "sbx_sac" and side["steps"] == 1200 and "--algo sbx_sac" in side["command"]
     proc = subprocess.run([*fo, "eval", ENV_ID, "--policy", f"agents/{NAME}{SLIM_SUFFIX}", "--task",
                            "benchmark", "--episodes", "1", "--out", "eval", "--no-progress"], cwd=tmp_path,
                           env=env, capture_output=True, text=True, timeout=600)

@@ -97,6 +97,8 @@ def frequency_response(num, den, w, dt: float) -> np.ndarray:
 
 def _channel_values(x, channels: int) -> list[float]:
     """``x`` (a number, or one per channel) as a list of ``channels`` floats."""
+    if type(x) is list and len(x) == channels:  # the env's per-step call: no array round trip
+        return [float(v) for v in x]
     v = np.asarray(x, dtype=float)
     if v.ndim == 0:
         return [float(v)] * channels

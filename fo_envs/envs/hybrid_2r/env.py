@@ -393,8 +393,8 @@ class HybridForce2REnv(ControlledEnv):
         self.error_rate = (np.zeros(2) if self.measured_error is None
                            else (e - self.measured_error) / self.control_dt)
         self.measured_error = e
-        f = self.controller.command(np.array([0.0, e[0]]), np.array([e[1], 0.0]),
-                                    np.array([f_d, 0.0]))
+        e_y, e_f = e.tolist()
+        f = self.controller.command([0.0, e_y], [e_f, 0.0], [f_d, 0.0])
         # f + J_c^-T G(q_k): the gravity compensation in the surface frame
         (j11, j12), (j21, j22) = self._command_jacobian().tolist()
         g1, g2 = gravity(self.arm.params, m.joint_angles.tolist()).tolist()

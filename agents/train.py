@@ -24,7 +24,9 @@ Why SAC by default
   +-residual_scale range, i.e. +-20 N m on the SCARA). The automatic entropy
   tuning then adapts the noise, which TD3's fixed Gaussian noise cannot.
   TD3 and PPO are available through ``algo=``; the same near-zero init is
-  applied to their actor output (and PPO's ``log_std_init``).
+  applied to their actor output (and PPO's ``log_std_init``). ``algo="sbx_sac"`` is the
+  same SAC in JAX (SBX, the ``jax`` extra; :mod:`agents.sbx_sac`), with the same recipes
+  and init, several times faster on this CPU (docs/benchmark.md, "Training speed").
 * Reward scale: the SCARA per-step reward is ~-2e-3 (the episode sums to
   -ISE/1 mm^2 - ICE/(100 N m)^2 ~ -6.5), tiny next to SAC's entropy bonus. The
   learner sees ``reward_scale * r`` (per env in the recipe files: 10^k so that the

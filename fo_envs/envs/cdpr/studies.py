@@ -162,19 +162,28 @@ def vy_min_before(log: dict, t_from: float, t_to: float) -> float:
 
 
 # ---- drums ------------------------------------------------------------------------------------
-def drum_speeds(log: dict, t_break: float, windows_ms=(5.0, 20.0)) -> dict:
-    """Per drum after the failure: the peak |theta'| (ours), its time, and the peaks of moving
-    averages over ``windows_ms`` (a spike shorter than the window is flattened)."""
+def drum_speeds(log: dict, t_break: float, t_catch: float, windows_ms=(5.0, 20.0)) -> dict:
+    """Per drum after the failure: the peak |theta'| (ours), its time, the peak while the platform
+    falls (before ``t_catch``, the first slack cable's return into tension), and the peaks of
+    moving averages over ``windows_ms`` (a spike shorter than the window is flattened)."""
     t = log["t"]
     dt = t[1] - t[0]
     post = t > t_break
+    falling = post & (t < t_catch)
     out = {}
     for i in range(4):
         w = np.abs(log["dtheta"][post, i])
         out[f"drum {i + 1}"] = {"peak": float(w.max()), "at": float(t[post][w.argmax()]),
+                                "peak_falling": float(np.abs(log["dtheta"][falling, i]).max()),
                                 **{f"avg_{ms:g}ms": _moving_max(w, int(round(ms * 1e-3 / dt)))
                                    for ms in windows_ms}}
     return out
+
+
+def first_catch(log: dict, t_break: float) -> float:
+    """The first return into tension of any intact cable after the failure (s; nan: none)."""
+    times = [imp[0][0] for i in range(4) if (imp := impulses(log["t"], log["f_peak"][:, i], t_break))]
+    return min(times) if times else float("nan")
 
 
 # ---- symmetry -----------------------------------------------------------------------------------
@@ -265,7 +274,9 @@ def main() -> None:
 
     _progress("3/7 APD drum speeds")
     print("== APD drum speeds after the failure (rad/s)")
-    for c, d in drum_speeds(la, tb).items():
+    tc_apd = first_catch(la, tb)
+    print(f"  (first catch of a slack cable at {tc_apd:.4f} s)")
+    for c, d in drum_speeds(la, tb, tc_apd).items():
         print(f"  {c}: {f3(d)}")
 
     _progress("4/7 iteration-limited SLSQP")

@@ -103,6 +103,20 @@ def force_readings(log: dict, t_break: float, windows_ms=(1.0, 2.0, 5.0, 10.0)) 
     return out
 
 
+def catch_sensitivity(variants=None, duration: float = 0.8) -> dict:
+    """Cable 3's first catch under the NMPC (time, peak, N) for the env options that touch the catch
+    (the drum's viscous friction, eq. 6's unilateral rule); the defaults are the first entry."""
+    variants = variants or {"default (mu_c 0.05)": {}, "damper may push": {"damper_may_push": True},
+                            **{f"mu_c {mu:g}": {"drum_viscous_friction": mu}
+                               for mu in (0.025, 0.035, 0.04, 0.045, 0.1)}}
+    out = {}
+    for name, kw in variants.items():
+        m, lg = episode(controller="nmpc", duration=duration, **kw)
+        t_c, peak = impulses(lg["t"], lg["f_peak"][:, 2], m["break_time"])[0][:2]
+        out[name] = {"taut_at": t_c, "peak_N": peak}
+    return out
+
+
 # ---- the NMPC's own model -----------------------------------------------------------------------
 def ideal_force_plant(start=PAPER_START, duration: float = 4.0, t_break: float = 0.25,
                       dt: float = 5e-4, substeps: int = 8) -> dict:
@@ -252,6 +266,9 @@ def main() -> None:
         for k, (ti, pk, rise, width) in enumerate(imp[:4]):
             print(f"    impulse {k + 1}: taut at {ti:.4f} s, peak {pk:.1f} N ({pk - 150:+.1f} over f_max), "
                   f"rise {rise * 1e3:.1f} ms, above half peak {width * 1e3:.1f} ms")
+
+    for name, d in catch_sensitivity().items():
+        print(f"  cable 3 first catch, {name}: taut at {d['taut_at']:.4f} s, peak {d['peak_N']:.1f} N")
 
     _progress("2/7 NMPC on an ideal force plant")
     ideal = ideal_force_plant()

@@ -62,6 +62,7 @@ from baselines.policies import (
     model_file,
     sidecar_env_kwargs,
 )
+from fo_envs.core.parallel import worker_pool  # the one process pool (run_plan, baselines.sweep)
 from fo_envs.core.seeds import TEST_EPISODES, VALIDATION_EPISODES, test_seeds, validation_seeds
 from fo_envs.registry import env_spec
 
@@ -478,27 +479,6 @@ def _run_item(item: Mapping[str, Any]) -> tuple[list[dict[str, Any]], float]:
     rows = evaluate(item["env_id"], item["policy"], episodes=item["episodes"], seed=item.get("seed"),
                     split=item.get("split"), env_kwargs=item["env_kwargs"], progress=False)
     return rows, time.perf_counter() - t0
-
-
-def _one_thread() -> None:
-    """Worker start: one thread for torch and BLAS, since the pool already uses every core."""
-    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-        os.environ[var] = "1"
-
-
-def worker_pool(jobs: int, items: int | None = None):
-    """The process pool every multi-process run uses (``run_plan``, ``baselines.sweep``): ``jobs``
-    workers (at most ``items``), started by forkserver or spawn, each with one thread for torch
-    and BLAS. Raises ``ValueError`` for a bad ``jobs``."""
-    from concurrent.futures import ProcessPoolExecutor
-    from multiprocessing import get_all_start_methods, get_context
-
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
-    # forkserver/spawn, never fork: a forked torch or MuJoCo state is not safe
-    ctx = get_context("forkserver" if "forkserver" in get_all_start_methods() else "spawn")
-    workers = jobs if items is None else min(jobs, max(int(items), 1))
-    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_one_thread)
 
 
 def run_plan(plan: list[Mapping[str, Any]], out_dir: str | Path, jobs: int = 2,

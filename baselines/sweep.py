@@ -44,8 +44,9 @@ changed env or controller reruns every trial; delete a trial's record to redo it
 is recorded with its error (and retried by the next run); it never stops the others. A training
 trial's ``recipe`` file is hashed by its content too.
 
-Backends: ``local`` (default) runs the trials in ``baselines.runner.worker_pool`` (the process
-pool of ``run_plan``) with ``--workers`` processes (default: the machine's cores). ``ray`` runs
+Backends: ``local`` (default) runs the trials not yet recorded through
+``fo_envs.core.parallel.run_trials`` (the process pool of ``run_plan`` and of the papers'
+reproductions) with ``--workers`` processes (default: the machine's cores). ``ray`` runs
 each trial as one Ray Tune trial (``tune.Tuner``, ``tune.with_resources(..., {"cpu": 1})``) with
 ``DIR/ray`` as Tune's storage path, on a local single-node Ray or, with ``--address``, on an
 existing cluster (``pip install -e '.[ray]'``). Classical trials are deterministic, so both give
@@ -66,6 +67,7 @@ sweep config of one study with the best values in its env kwargs, on the test sp
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import inspect
 import itertools
@@ -86,9 +88,9 @@ from baselines.runner import (
     evaluate,
     package_versions,
     resolve_env_kwargs,
-    worker_pool,
     write_rows,
 )
+from fo_envs.core.parallel import run_trials, worker_pool
 from fo_envs.registry import ENVS
 
 BACKENDS = ("local", "ray")
@@ -488,12 +490,9 @@ def _save(out: Path, trial: Mapping[str, Any], result: Mapping[str, Any]) -> Non
 
 # ---- backends -------------------------------------------------------------------------
 def _run_local(trials, workers, out, handle) -> None:
-    from concurrent.futures import as_completed
-
-    with worker_pool(workers, len(trials)) as pool:
-        futures = {pool.submit(run_trial, t, str(out)): t for t in trials}
-        for future in as_completed(futures):
-            handle(futures[future], future.result())
+    # the bar is run_sweep's (it counts the skipped trials too); each trial is saved as it ends
+    run_trials(functools.partial(run_trial, out_dir=str(out)), trials, jobs=workers, progress=False,
+               on_result=lambda i, result: handle(trials[i], result))
 
 
 def _ray_init(workers: int, address: str | None):

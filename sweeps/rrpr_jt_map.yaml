@@ -1,7 +1,8 @@
 # The RRPR paper's Figure 10 (Bruzzone & Bozzini, Section 4): the maximum path error of the
 # transpose-Jacobian scheme over the Cartesian gains Kp x Kd for each half-derivative gain Khd, at
 # 0.25 m/s, each point one episode of the classical controller (PD at Khd = 0, PDD^1/2 elsewhere,
-# as fo_envs.envs.rrpr.reproduce.transpose_map does), metrics at every physics step. The grid is
+# as fo_envs.envs.rrpr.reproduce.transpose_map does, whose points are trials of the same runner,
+# fo_envs.core.parallel.run_trials), metrics at every physics step. The grid is
 # reproduce's: Kp = linspace(200, 800, 4) N/m, Kd = linspace(50, 200, 4) N s/m, Khd in
 # fo_envs.controllers.rrpr.CARTESIAN_KHD_VALUES (64 trials, about 0.6 s each here).
 #   fo-envs sweep sweeps/rrpr_jt_map.yaml --out runs/sweeps/rrpr_fig10

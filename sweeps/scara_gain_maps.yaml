@@ -1,6 +1,7 @@
 # The SCARA paper's Figure 6 (Bruzzone & Nodehi 2022): ICE and ISE over the Cartesian gain grid
 # (d_xyz, hd_xyz) of the paper's motion, each point one episode of the classical controller (KD at
-# hd_xyz = 0, KDHD elsewhere, as fo_envs.envs.scara.reproduce.ice_ise_maps does), metrics sampled
+# hd_xyz = 0, KDHD elsewhere, as fo_envs.envs.scara.reproduce.ice_ise_maps does, whose points are
+# trials of the same runner, fo_envs.core.parallel.run_trials), metrics sampled
 # at every physics step. The grid is reproduce's: d_xyz = linspace(2000, 6000, 5) N s/m, hd_xyz =
 # linspace(0, 17000, 5) N s^1/2/m (25 trials, about 1.3 s each here). The iso-ICE line (eq. 20) and
 # Figure 7 are computed from this map (fo_envs.envs.scara.reproduce.iso_ice_line).

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from fo_envs.core.claims import TABLE_TOL, claim_row, claim_text, num
+from fo_envs.core.parallel import run_trials
 from fo_envs.envs.hybrid_2r.env import SETTLING_FRACTION, HybridForce2REnv
 
 PULSE_START = 0.1  # s
@@ -147,29 +148,46 @@ def sine_response(joint_model: str, controller: str, inp: str, omega: float,
     return out[0], out[1]
 
 
-def frequency_responses(freqs, joint_models=("ideal", "flexible"), surface_sweeps=True) -> dict:
+def _sine_point(trial: dict) -> tuple[complex, complex]:
+    """One sinusoid experiment of a frequency response (in a worker): ``sine_response(**trial)``."""
+    return sine_response(**trial)
+
+
+def sine_responses(trials: list[dict], desc: str, progress: bool = True, jobs: int | None = None) -> list:
+    """``sine_response`` for each trial (its keywords), as trials of
+    ``fo_envs.core.parallel.run_trials`` over ``jobs`` processes, in the trials' order."""
+    return run_trials(_sine_point, trials, jobs=jobs, desc=desc, progress=progress)
+
+
+SURFACE_SWEEPS = (("surface_mass", (1e-4, 1e-3, 1e-2)), ("surface_damping", (0.5, 1.0, 2.0)),
+                  ("surface_stiffness", (10.0, 1e2, 2e2)))
+
+
+def frequency_responses(freqs, joint_models=("ideal", "flexible"), surface_sweeps=True,
+                        progress: bool = True, jobs: int | None = None) -> dict:
     """|Y_c/Y_cd|, |F_c/F_cd|, |Y_c/F_cd|, |F_c/Y_cd| for FO and PD/PI (Figures 6-7) and,
-    for ideal joints, |Y_c/Y_cd| and |F_c/F_cd| over the surface sweeps (Figures 8-10)."""
-    def mags(jm, ctrl, **kw):
+    for ideal joints, |Y_c/Y_cd| and |F_c/F_cd| over the surface sweeps (Figures 8-10). Every
+    (joints, controller, surface, omega, input) is one trial of the one runner (``sine_responses``)."""
+    cases = [(("joints", jm), jm, c, {}) for jm in joint_models for c in ("fo", "pdpi")]
+    if surface_sweeps:
+        cases += [(("sweeps", key, f"{v:g}"), "ideal", c, {key: v})
+                  for key, values in SURFACE_SWEEPS for v in values for c in ("fo", "pdpi")]
+    trials = [dict(joint_model=jm, controller=c, inp=inp, omega=w, **kw)
+              for _, jm, c, kw in cases for w in freqs for inp in ("position", "force")]
+    responses = iter(sine_responses(trials, "frequency responses", progress, jobs))
+    out: dict = {"omega": list(map(float, freqs)), "joints": {}, "sweeps": {}}
+    for where, _, c, _ in cases:
         yy, fy, yf, ff = [], [], [], []
-        for w in freqs:
-            y_p, f_p = sine_response(jm, ctrl, "position", w, **kw)
-            y_f, f_f = sine_response(jm, ctrl, "force", w, **kw)
+        for _ in freqs:
+            (y_p, f_p), (y_f, f_f) = next(responses), next(responses)
             yy.append(abs(y_p))
             fy.append(abs(f_p))
             yf.append(abs(y_f))
             ff.append(abs(f_f))
-        return {"Yc/Ycd": yy, "Fc/Fcd": ff, "Yc/Fcd": yf, "Fc/Ycd": fy}
-
-    out: dict = {"omega": list(map(float, freqs)), "joints": {}, "sweeps": {}}
-    for jm in joint_models:
-        out["joints"][jm] = {c: mags(jm, c) for c in ("fo", "pdpi")}
-    if surface_sweeps:
-        for key, values in (("surface_mass", (1e-4, 1e-3, 1e-2)),
-                            ("surface_damping", (0.5, 1.0, 2.0)),
-                            ("surface_stiffness", (10.0, 1e2, 2e2))):
-            out["sweeps"][key] = {f"{v:g}": {c: mags("ideal", c, **{key: v}) for c in ("fo", "pdpi")}
-                                  for v in values}
+        node = out[where[0]]
+        for key in where[1:]:
+            node = node.setdefault(key, {})
+        node[c] = {"Yc/Ycd": yy, "Fc/Fcd": ff, "Yc/Fcd": yf, "Fc/Ycd": fy}
     return out
 
 
@@ -218,13 +236,17 @@ def _plot_sweep(path, fr, key):
 RESONANCE_SCAN = np.linspace(200.0, 900.0, 15)  # rad/s
 
 
-def resonance(jm: str = "flexible", freqs=RESONANCE_SCAN) -> dict:
+def resonance(jm: str = "flexible", freqs=RESONANCE_SCAN, progress: bool = True,
+              jobs: int | None = None) -> dict:
     """Frequency (rad/s) and height of the highest |Y_c/Y_cd| and |F_c/F_cd| on a fine
-    grid around the paper's resonance (5e2 rad/s), per controller."""
+    grid around the paper's resonance (5e2 rad/s), per controller (``sine_responses``' trials)."""
+    trials = [dict(joint_model=jm, controller=c, inp=inp, omega=w)
+              for c in ("fo", "pdpi") for inp in ("position", "force") for w in freqs]
+    responses = iter(sine_responses(trials, "resonance scan", progress, jobs))
     out = {}
     for c in ("fo", "pdpi"):
-        yy = [abs(sine_response(jm, c, "position", w)[0]) for w in freqs]
-        ff = [abs(sine_response(jm, c, "force", w)[1]) for w in freqs]
+        yy = [abs(next(responses)[0]) for _ in freqs]
+        ff = [abs(next(responses)[1]) for _ in freqs]
         out[c] = {k: {"omega": float(freqs[int(np.nanargmax(v))]), "peak": float(np.nanmax(v))}
                   for k, v in (("Yc/Ycd", yy), ("Fc/Fcd", ff))}
     return out

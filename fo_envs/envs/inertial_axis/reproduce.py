@@ -16,6 +16,7 @@ import numpy as np
 from fo_envs.controllers.pdd import OVERSHOOT_TOL, SETTLING_BAND, TABLE_I, step_response, tune_xi
 from fo_envs.core.claims import APPROX_TOL, TABLE_TOL, claim_row, claim_text, num
 from fo_envs.core.metrics import percent_change
+from fo_envs.core.parallel import run_trials
 from fo_envs.envs.inertial_axis.env import InertialAxisEnv
 
 #: Section 2: "lower remarkably the settling time to within 2%, up to about -40%"
@@ -73,21 +74,30 @@ def tolerance_sensitivity(wn_t: float, sigma: float, tols=(1e-3, 1e-4, 1e-5, 1e-
             for tol in tols}
 
 
-def maps(wn_ts=MAP_WN_T, sigmas=MAP_SIGMA, tol: float = OVERSHOOT_TOL, progress: bool = True) -> dict:
-    """Over (wn T, sigma): tuned xi per gain set, their RMS deviation from Table I and the
-    settling-time change from set 0 to set 4 (each with its tuned xi)."""
-    from tqdm import tqdm
+def _map_point(trial: tuple[float, float, float]) -> tuple[np.ndarray, float]:
+    """One (wn T, sigma, tol) point of the maps (in a worker): xi per gain set and the settling-time
+    change from set 0 to set 4 (NaN where a xi is not found)."""
+    wn_t, sigma, tol = trial
+    xi = np.array([tune_xi(gamma, wn_t, sigma, tol=tol) for _, gamma in TABLE_I.values()])
+    if not np.isfinite(xi[[0, 4]]).all():
+        return xi, float("nan")
+    ts = step_response(xi[[0, 4]], [0.0, TABLE_I[4][1]], wn_t, sigma).settling_time()
+    return xi, percent_change(ts[1], ts[0])
 
+
+def maps(wn_ts=MAP_WN_T, sigmas=MAP_SIGMA, tol: float = OVERSHOOT_TOL, progress: bool = True,
+         jobs: int | None = None) -> dict:
+    """Over (wn T, sigma): tuned xi per gain set, their RMS deviation from Table I and the
+    settling-time change from set 0 to set 4 (each with its tuned xi). Each grid point is a trial
+    of ``fo_envs.core.parallel.run_trials`` over ``jobs`` processes."""
     xi = np.full((len(wn_ts), len(sigmas), len(TABLE_I)), np.nan)
     red = np.full((len(wn_ts), len(sigmas)), np.nan)
     paper = np.array([v[0] for v in TABLE_I.values()])
     grid = [(i, j) for i in range(len(wn_ts)) for j in range(len(sigmas))]
-    for i, j in tqdm(grid, desc="wn T x sigma map", disable=not progress):
-        for g, (_, gamma) in enumerate(TABLE_I.values()):
-            xi[i, j, g] = tune_xi(gamma, wn_ts[i], sigmas[j], tol=tol)
-        if np.isfinite(xi[i, j, [0, 4]]).all():
-            ts = step_response(xi[i, j, [0, 4]], [0.0, TABLE_I[4][1]], wn_ts[i], sigmas[j]).settling_time()
-            red[i, j] = percent_change(ts[1], ts[0])
+    points = run_trials(_map_point, [(wn_ts[i], sigmas[j], tol) for i, j in grid], jobs=jobs,
+                        desc="wn T x sigma map", progress=progress)
+    for (i, j), (xi_ij, red_ij) in zip(grid, points, strict=True):
+        xi[i, j], red[i, j] = xi_ij, red_ij
     rms = 100.0 * np.sqrt(np.nanmean((xi / paper - 1.0) ** 2, axis=2))
     no_sat = [tune_xi(gamma, 0.05, None, tol=tol) for _, gamma in TABLE_I.values()]
     return {"wn_t": list(wn_ts), "sigma": list(sigmas), "xi": xi.tolist(), "rms_dev_pct": rms.tolist(),

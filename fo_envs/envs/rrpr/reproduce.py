@@ -28,6 +28,7 @@ from fo_envs.controllers.rrpr import (
 )
 from fo_envs.core.claims import EXACT, READ_TOL, TABLE_TOL, claim_row, claim_text, num
 from fo_envs.core.metrics import percent_change
+from fo_envs.core.parallel import run_trials
 from fo_envs.envs.rrpr.env import ScaraIsoPathEnv
 
 SPEEDS = (0.25, 0.5)
@@ -113,16 +114,23 @@ def joint_vs_inverse(speeds=SPEEDS, gain_sets=("a", "f")) -> list[dict]:
     return rows
 
 
-def transpose_map(speed: float = 0.25) -> dict:
-    """Figure 10: max |e| (m) over Kp x Kd for each Khd."""
+def _map_point(env_kwargs: dict) -> dict:
+    """One point of Figure 10's map (in a worker): the episode's metrics."""
+    return episode(**env_kwargs)[0]
+
+
+def transpose_map(speed: float = 0.25, progress: bool = True, jobs: int | None = None) -> dict:
+    """Figure 10: max |e| (m) over Kp x Kd for each Khd; each point is a trial of
+    ``fo_envs.core.parallel.run_trials`` over ``jobs`` processes, as in sweeps/rrpr_jt_map.yaml."""
     err = np.full((len(CARTESIAN_KHD_VALUES), len(MAP_KP), len(MAP_KD)), np.nan)
-    for h, khd in enumerate(CARTESIAN_KHD_VALUES):
-        for i, kp in enumerate(MAP_KP):
-            for j, kd in enumerate(MAP_KD):
-                m, _, _ = episode(scheme="transpose_jacobian", controller="pd" if khd == 0 else "pdd",
-                                  kp=kp, kd=kd, khd=khd, speed=speed)
-                if not m["diverged"]:
-                    err[h, i, j] = m["e_norm_max_path"]
+    grid = [(h, i, j) for h in range(len(CARTESIAN_KHD_VALUES)) for i in range(len(MAP_KP))
+            for j in range(len(MAP_KD))]
+    trials = [dict(scheme="transpose_jacobian", controller="pd" if CARTESIAN_KHD_VALUES[h] == 0 else "pdd",
+                   kp=MAP_KP[i], kd=MAP_KD[j], khd=CARTESIAN_KHD_VALUES[h], speed=speed) for h, i, j in grid]
+    metrics = run_trials(_map_point, trials, jobs=jobs, desc="Figure 10 map", progress=progress)
+    for (h, i, j), m in zip(grid, metrics, strict=True):
+        if not m["diverged"]:
+            err[h, i, j] = m["e_norm_max_path"]
     return {"kp": MAP_KP.tolist(), "kd": MAP_KD.tolist(), "khd": list(CARTESIAN_KHD_VALUES),
             "e_max": err.tolist(), "speed": speed}
 

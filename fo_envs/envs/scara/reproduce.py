@@ -11,7 +11,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from fo_envs.controllers.cartesian import (
     SCARA_HD_THETA_PRINTED,
@@ -21,6 +20,7 @@ from fo_envs.controllers.cartesian import (
 )
 from fo_envs.core.claims import TABLE_TOL, claim_row, claim_text, num
 from fo_envs.core.metrics import percent_change
+from fo_envs.core.parallel import run_trials
 from fo_envs.envs.scara.env import ScaraTrackingEnv
 from fo_envs.envs.scara.stability import LOOP_DERIVATIVES, cartesian_mass, spectral_radius
 
@@ -109,14 +109,28 @@ def _kd_map_controller(hd: float) -> str:
     return "kd" if hd == 0 else "kdhd"
 
 
-def ice_ise_maps(d_values, hd_values, progress: bool = True, **env_kwargs):
-    """ICE and ISE over the (d_xyz, hd_xyz) grid of Figure 6 (KD rotational gains at hd = 0)."""
+def _gain_point(trial: dict) -> dict:
+    """One trial of a gain study (in a worker): ``run_case`` at ``trial``'s gains."""
+    return run_case(**trial)
+
+
+def gain_points(gains, desc: str, progress: bool = True, jobs: int | None = None, **env_kwargs) -> list[dict]:
+    """``run_case`` at each (d_xyz, hd_xyz) of ``gains`` (KD at hd = 0, KDHD elsewhere), as trials of
+    ``fo_envs.core.parallel.run_trials`` over ``jobs`` processes; the metrics in ``gains``' order."""
+    trials = [dict(controller=_kd_map_controller(float(hd)), d_xyz=float(d), hd_xyz=float(hd), **env_kwargs)
+              for d, hd in gains]
+    return run_trials(_gain_point, trials, jobs=jobs, desc=desc, progress=progress)
+
+
+def ice_ise_maps(d_values, hd_values, progress: bool = True, jobs: int | None = None, **env_kwargs):
+    """ICE and ISE over the (d_xyz, hd_xyz) grid of Figure 6 (KD rotational gains at hd = 0); the
+    grid's points are trials of the one runner (``gain_points``), as in sweeps/scara_gain_maps.yaml."""
     ice = np.full((len(d_values), len(hd_values)), np.nan)
     ise = np.full_like(ice, np.nan)
     grid = [(i, j) for i in range(len(d_values)) for j in range(len(hd_values))]
-    for i, j in tqdm(grid, desc="Figure 6 grid", disable=not progress):
-        hd = float(hd_values[j])
-        m = run_case(_kd_map_controller(hd), float(d_values[i]), hd, **env_kwargs)
+    metrics = gain_points([(d_values[i], hd_values[j]) for i, j in grid], "Figure 6 grid", progress, jobs,
+                          **env_kwargs)
+    for (i, j), m in zip(grid, metrics, strict=True):
         if not m["diverged"]:
             ice[i, j], ise[i, j] = m["ice"], m["ise"]
     return ice, ise
@@ -276,8 +290,7 @@ def run(as_json: bool = False, out_dir: str | Path = "runs/reproduce", quick: bo
         a, b = line if line is not None else (47200.0, -9.44)
         d_line = np.array([5000.0, 4000.0, 3000.0, 2500.0, 2000.0, 1000.0, 0.0])
         hd_line = np.maximum(a + b * d_line, 0.0)
-        along = [run_case(_kd_map_controller(hd), d, hd, **env_kwargs) for d, hd in
-                 tqdm(list(zip(d_line, hd_line, strict=True)), desc="Figure 7 line")]
+        along = gain_points(list(zip(d_line, hd_line, strict=True)), "Figure 7 line", **env_kwargs)
         report_unstable("Figure 7 line", [(float(d), float(hd)) for d, hd, m in
                                           zip(d_line, hd_line, along, strict=True) if m["diverged"]])
         ise_line = [np.nan if m["diverged"] else m["ise"] for m in along]

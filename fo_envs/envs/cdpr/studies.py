@@ -2,8 +2,9 @@
 "Open discrepancies, tested").
 
 Each function runs the env's classical controllers (zero residual) or reads an episode log and
-returns numbers; nothing here changes a default. ``python -m fo_envs.envs.cdpr.studies`` runs
-them all (about 2-4 min on 2 loaded cores) and prints the numbers, progress on stderr.
+returns numbers; nothing here changes a default (option values other than the defaults are
+sensitivity runs). ``python -m fo_envs.envs.cdpr.studies`` runs them all (about 8 min on 2
+loaded cores; ``--interior-point`` adds a 7 min run) and prints the numbers, progress on stderr.
 
 - ``force_readings``: the cable-3/4 impulses under other readings of "measured force" (the
   16 kHz peak per control step, the 2 kHz sample, moving averages) and their widths;
@@ -12,7 +13,9 @@ them all (about 2-4 min on 2 loaded cores) and prints the numbers, progress on s
   and the distance ratio of the NMPC's own model;
 - ``path_ratios``: the horizontal/vertical "distance" under three readings;
 - ``drum_speeds``: the APD's drum speeds per drum and smoothed;
-- ``iteration_limit``: SLSQP limited to 1-10 iterations (the fmincon-10 variant, Section 5.5);
+- ``catch_sensitivity``: cable 3's first catch (time, peak) against the drum's viscous friction;
+- ``main``'s SLSQP runs limited to 1-10 iterations and ``interior_point_episode`` (trust-constr
+  cut at 10 iterations): the fmincon-10 variant of Section 5.5;
 - ``mirror_gap``: a break of cable 2 (4) from the mirrored start against the mirror image of a
   break of cable 1 (3); with the paper's anchors and with exactly symmetric ones;
 - ``solver_times``: wall and CPU time per NMPC cycle (``reproduce.time_solvers``).
@@ -115,6 +118,33 @@ def catch_sensitivity(variants=None, duration: float = 0.8) -> dict:
         t_c, peak = impulses(lg["t"], lg["f_peak"][:, 2], m["break_time"])[0][:2]
         out[name] = {"taut_at": t_c, "peak_N": peak}
     return out
+
+
+def solve_interior_point(at, v, f_prev, mass: float, s: NmpcSettings, x0=None, maxiter: int = 1000):
+    """The n_p = 1 problem by SciPy's trust-constr, whose bounds make it an interior-point (barrier)
+    method like fmincon's default, warm-started at f_prev: (forces, scipy result). The drop-in
+    for ``nmpc.solve_slsqp`` in ``interior_point_episode``."""
+    from scipy.optimize import Bounds, minimize
+
+    from fo_envs.controllers.nmpc import one_step_qp
+
+    h_mat, h_vec, c0 = one_step_qp(at, v, f_prev, mass, s)
+    n = h_vec.size
+    # start strictly inside the box: a barrier method cannot start on a bound (f_prev often is)
+    start = np.clip(f_prev if x0 is None else x0, s.f_min + 1e-3, s.f_max - 1e-3)
+    res = minimize(lambda f: 0.5 * f @ h_mat @ f + h_vec @ f + c0, start, jac=lambda f: h_mat @ f + h_vec,
+                   hess=lambda f: h_mat, method="trust-constr", bounds=Bounds([s.f_min] * n, [s.f_max] * n),
+                   options={"maxiter": maxiter, "gtol": 1e-10, "xtol": 1e-12})
+    return np.asarray(res.x), res
+
+
+def interior_point_episode(max_iter: int = 1000, duration: float = 3.0) -> tuple[dict, dict]:
+    """The NMPC episode with the QP solved by ``solve_interior_point`` limited to ``max_iter``
+    iterations (the env's ``nmpc_solver="slsqp"`` path with the solver swapped)."""
+    from fo_envs.controllers import nmpc as nmpc_module
+
+    with mock.patch.object(nmpc_module, "solve_slsqp", solve_interior_point):
+        return episode(controller="nmpc", nmpc_solver="slsqp", nmpc_max_iter=max_iter, duration=duration)
 
 
 # ---- the NMPC's own model -----------------------------------------------------------------------
@@ -307,6 +337,14 @@ def main() -> None:
               f"cable 3 {m['f_peak_3']:.1f} N ({m['f_peak_3'] - ref['f_peak_3']:+.1f} vs 1000 it.), "
               f"cable 4 {m['f_peak_4']:.1f} N ({m['f_peak_4'] - ref['f_peak_4']:+.1f})")
 
+    if "--interior-point" in sys.argv:  # 54 ms per cycle: about 7 min on the loaded machine
+        _progress("   interior point, 10 iterations (2.5 s episode)")
+        m, lg = interior_point_episode(10, duration=2.5)
+        imp4 = [round(i[1], 1) for i in impulses(lg["t"], lg["f_peak"][:, 3], m["break_time"])[:3]]
+        stop = m["time_to_stop"] + m["break_time"]
+        print(f"  interior point, 10 it.: crash {m['crash']:.0f}, stop {stop:.3f} s, "
+              f"cable 3 {m['f_peak_3']:.1f} N, cable 4 impulses {imp4} N")
+
     _progress("5/7 breaks of cables 2-4, mirror symmetry (paper anchors)")
     print("== breaks of each cable (NMPC, 4 s): crash, stop (s after failure), peaks (N)")
     logs = {}
@@ -339,5 +377,5 @@ def main() -> None:
     print(f"(in {time.perf_counter() - t0:.0f} s)")
 
 
-if __name__ == "__main__":
+if __name__ == "__main__":  # --interior-point adds the trust-constr episode (slow)
     main()

@@ -3,7 +3,7 @@
 
 Each function runs the env's classical controllers (zero residual) or reads an episode log and
 returns numbers; nothing here changes a default (option values other than the defaults are
-sensitivity runs). ``python -m fo_envs.envs.cdpr.studies`` runs them all (about 8 min on 2
+sensitivity runs). ``python -m fo_envs.envs.cdpr.studies`` runs them all (4-8 min on 2
 loaded cores; ``--interior-point`` adds a 7 min run) and prints the numbers, progress on stderr.
 
 - ``force_readings``: the cable-3/4 impulses under other readings of "measured force" (the

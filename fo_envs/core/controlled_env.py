@@ -67,6 +67,8 @@ from __future__ import annotations
 
 import copy
 import inspect
+import math
+import operator
 from collections import deque
 from collections.abc import Mapping
 from typing import Any
@@ -240,12 +242,17 @@ class ControlledEnv(gym.Env, EzPickle):
         self.command_scale = self._per_actuator(setup.command_scale, m)
         limit = setup.command_limit
         self.command_limit = None if limit is None else self._per_actuator(limit, m)
+        self._neg_command_limit = None if limit is None else -self.command_limit
         self.obs_names = tuple(f.name for f in cls.obs_fields)
         self._obs_scale = np.array([setup.obs_scales[f.scale] for f in cls.obs_fields])
+        # the values in obs_fields order, as one tuple (itemgetter of one name gives a bare value)
+        getter = operator.itemgetter(*self.obs_names)
+        self._obs_getter = getter if len(self.obs_names) > 1 else (lambda values: (getter(values),))
         self.render_mode = kw.render_mode
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.control_dt}
         self.metrics_every_substep = bool(setup.metrics_every_substep)
         self.mj_model.opt.timestep = self.physics_dt
+        self._bind_data_views()
         self.action_space = spaces.Box(-1.0, 1.0, shape=(m,), dtype=np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(len(self.obs_names),), dtype=np.float32)
         self._renderer = None
@@ -325,34 +332,44 @@ class ControlledEnv(gym.Env, EzPickle):
                 f"action must have shape {self.action_space.shape} "
                 f"({', '.join(self.command_names)}), got shape {a.shape}"
             )
-        if not np.all(np.isfinite(a)):
+        if not all(map(math.isfinite, a.tolist())):
             raise ValueError(f"action must be finite (no NaN or inf), got {a.tolist()}")
-        a = np.clip(a, -1.0, 1.0)  # documented: out-of-range actions are clipped
+        # np.clip's result exactly (max, then min, NaN kept), without its Python-level wrapper
+        a = np.minimum(np.maximum(a, -1.0), 1.0)  # documented: out-of-range actions are clipped
         if self.action_mode == "residual":
             u = self.classical_command + self.residual_scale * a
         else:
             u = self.command_scale * a
         if self.command_limit is not None:
-            u = np.clip(u, -self.command_limit, self.command_limit)
+            u = np.minimum(np.maximum(u, self._neg_command_limit), self.command_limit)
         return u
 
     def step(self, action):
         self._require_reset()
         self.applied_command = self._delayed(self.command_from_action(action))
         u = self._actuator_command(self.applied_command)  # what the actuators receive (and metrics see)
-        warnings_before = self._warning_counts()
+        warnings_before = self._warning_number.tolist()
         self._advance_physics(u, self.time)
         self._step_count += 1
-        cause = self._warning_problem(warnings_before) or self._state_problem()
+        # the exact checks run only when a cheap one (a changed counter, a non-finite sum) fails
+        cause = None
+        if self._warning_number.tolist() != warnings_before:
+            cause = self._warning_problem(np.array(warnings_before)[self._DIVERGENCE_WARNINGS])
+        if cause is None and not self._state_fine():
+            cause = self._state_problem()
         if cause is None:
             self.classical_command = self._scenario_classical_command()
             terms = self._scenario_reward_terms(u)
             terminated = self._scenario_terminated()
             obs = self._observation()
-            cause = self._nonfinite_problem(obs, terms, self.classical_command)
+            reward = sum(terms.values())
+            if not (math.isfinite(reward) and math.isfinite(np.dot(obs, obs))
+                    and math.isfinite(np.add.reduce(self.classical_command, axis=None))):
+                cause = self._nonfinite_problem(obs, terms, self.classical_command)
         info: dict[str, Any] = {"time": self.time, "diverged": cause is not None}
         if cause is not None:
             terms = {"divergence": -self.divergence_penalty}
+            reward = -self.divergence_penalty
             terminated = True
             obs = np.zeros(self.observation_space.shape, dtype=np.float32)
             info["divergence"] = cause
@@ -370,7 +387,7 @@ class ControlledEnv(gym.Env, EzPickle):
         if terminated or truncated:
             info["metrics"] = {**self._scenario_metrics(), "cost": self._cost_total,
                                "violated": self._cost_total > 0, "cost_terms": dict(self._cost_sums)}
-        return obs, float(sum(terms.values())), bool(terminated), bool(truncated), info
+        return obs, float(reward), bool(terminated), bool(truncated), info
 
     def _delayed(self, command: np.ndarray) -> np.ndarray:
         """The command the actuators get this step: ``command`` itself, or with ``action_delay=d``
@@ -419,6 +436,31 @@ class ControlledEnv(gym.Env, EzPickle):
         names = [mujoco.mjtWarning(int(self._DIVERGENCE_WARNINGS[i])).name for i in fired]
         return f"MuJoCo warning {', '.join(names)} (MuJoCo reset the state or discarded a command)"
 
+    #: below this sum of squares every entry is within MJ_MAXVAL (each square is at most the sum),
+    #: with a margin far wider than the sum's rounding
+    _SQUARES_WITHIN_MAXVAL = 0.99 * MJ_MAXVAL**2
+
+    def _bind_data_views(self) -> None:
+        """Views of the ``mj_data`` arrays ``step`` checks, made once (each ``mj_data.<name>`` builds a
+        new array object): live views of MuJoCo's memory, valid while ``mj_data`` is."""
+        d = self.mj_data
+        self._warning_number = d.warning.number
+        self._state_views = (d.qpos, d.qvel)
+        self._input_views = (d.ctrl, d.qfrc_applied, d.xfrc_applied.ravel())
+
+    _DATA_VIEWS = ("_warning_number", "_state_views", "_input_views")
+
+    def _state_fine(self) -> bool:
+        """True only if ``_state_problem()`` would find nothing: a finite sum of squares has no NaN
+        or inf in it, and one below ``_SQUARES_WITHIN_MAXVAL`` no entry beyond MJ_MAXVAL. False
+        when unsure (a huge but finite state, or something wrong): then ``_state_problem`` decides."""
+        dot = np.dot
+        q, v = self._state_views
+        if not math.isfinite(dot(q, q) + dot(v, v)):
+            return False
+        c, f, x = self._input_views
+        return dot(c, c) + dot(f, f) + dot(x, x) <= self._SQUARES_WITHIN_MAXVAL
+
     def _state_problem(self) -> str | None:
         """A non-finite state, or a control or applied force that is non-finite or beyond MuJoCo's
         bound (it would discard the control, or integrate an absurd force), in words, or None."""
@@ -450,7 +492,10 @@ class ControlledEnv(gym.Env, EzPickle):
         new = type(self).__new__(type(self))
         memo[id(self)] = new
         for k, v in self.__dict__.items():
-            new.__dict__[k] = None if k == "_renderer" else copy.deepcopy(v, memo)
+            if k not in self._DATA_VIEWS:  # a copied view would be a frozen array, not the copy's data
+                new.__dict__[k] = None if k == "_renderer" else copy.deepcopy(v, memo)
+        if "mj_data" in new.__dict__:
+            new._bind_data_views()
         return new
 
     # ---- rendering ----------------------------------------------------------------
@@ -575,7 +620,7 @@ class ControlledEnv(gym.Env, EzPickle):
         if self._step_count == 0 and set(values) != set(self.obs_names):  # once per episode
             raise TypeError(f"{type(self).__name__}._scenario_obs_values gives {sorted(values)}; "
                             f"obs_fields declare {sorted(self.obs_names)}")
-        raw = np.array([values[name] for name in self.obs_names])
+        raw = np.array(self._obs_getter(values))
         return (raw / self._obs_scale).astype(np.float32)
 
     def _scenario_record(self, command: np.ndarray, t: float) -> None:

@@ -199,6 +199,11 @@ def test_quick_reproduction_schema(tmp_path):
     assert set(t) == {"daqp", "slsqp", "slsqp10"}
     assert t["slsqp"]["cost_above_daqp_max"] > -1e-9  # SLSQP never beats the exact optimum
     assert t["daqp"]["n"] == 600
+    for solver, name in (("daqp", "DAQP"), ("slsqp", "SLSQP")):  # the bounds read the CPU time
+        assert rows[("timing", f"NMPC cycle max, CPU ({name})")]["ours"] == t[solver]["cpu_max_us"] * 1e-3
+        assert rows[("timing", f"NMPC cycle max, wall ({name})")]["ours"] == t[solver]["max_us"] * 1e-3
+    falling = rows[("apd", "drum speed max while falling (before the first catch)")]
+    assert 0 < falling["ours"] <= rows[("apd", "drum speed max")]["ours"]
 
 
 # ---- the benchmark task, the options and the cost (issue 13) ---------------------------------------

@@ -209,11 +209,12 @@ def vy_min_before(log: dict, t_from: float, t_to: float) -> float:
 def drum_speeds(log: dict, t_break: float, t_catch: float, windows_ms=(5.0, 20.0)) -> dict:
     """Per drum after the failure: the peak |theta'| (ours), its time, the peak while the platform
     falls (before ``t_catch``, the first slack cable's return into tension), and the peaks of
-    moving averages over ``windows_ms`` (a spike shorter than the window is flattened)."""
+    moving averages over ``windows_ms`` (a spike shorter than the window is flattened). A
+    ``t_catch`` of nan (``first_catch``: no cable caught it) counts the whole episode as falling."""
     t = log["t"]
     dt = t[1] - t[0]
     post = t > t_break
-    falling = post & (t < t_catch)
+    falling = post & (t < (t_catch if np.isfinite(t_catch) else np.inf))
     out = {}
     for i in range(4):
         w = np.abs(log["dtheta"][post, i])

@@ -363,7 +363,9 @@ class ControlledEnv(gym.Env, EzPickle):
             terminated = self._scenario_terminated()
             obs = self._observation()
             reward = sum(terms.values())
-            if not (math.isfinite(reward) and math.isfinite(np.dot(obs, obs))
+            # a sum is finite only if every entry is (NaN and inf propagate; the float32 observation
+            # summed in float64 cannot overflow); a non-finite one may be an overflow: then decide exactly
+            if not (math.isfinite(reward) and math.isfinite(np.add.reduce(obs, dtype=np.float64))
                     and math.isfinite(np.add.reduce(self.classical_command, axis=None))):
                 cause = self._nonfinite_problem(obs, terms, self.classical_command)
         info: dict[str, Any] = {"time": self.time, "diverged": cause is not None}
@@ -453,7 +455,9 @@ class ControlledEnv(gym.Env, EzPickle):
     def _state_fine(self) -> bool:
         """True only if ``_state_problem()`` would find nothing: a finite sum of squares has no NaN
         or inf in it, and one below ``_SQUARES_WITHIN_MAXVAL`` no entry beyond MJ_MAXVAL. False
-        when unsure (a huge but finite state, or something wrong): then ``_state_problem`` decides."""
+        when unsure (a huge but finite state, or something wrong): then ``_state_problem`` decides.
+        Squares overflow only beyond 1e154, where MuJoCo has already flagged the state, or an input is
+        beyond MJ_MAXVAL (numpy's overflow warning then comes with the divergence)."""
         dot = np.dot
         q, v = self._state_views
         if not math.isfinite(dot(q, q) + dot(v, v)):

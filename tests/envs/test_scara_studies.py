@@ -71,4 +71,4 @@ def test_link6_offset_mirror_symmetry():
 
 
 def test_score_of_a_diverged_variant():
-    assert score({"KD": {"diverged": True}}) == {"diverged": True}
+    assert score({"KD": {"diverged": False}, "KHD": {"diverged": True}}) == {"diverged": ["KHD"]}

@@ -34,13 +34,15 @@ class StudyScara(ScaraTrackingEnv):
 
     ``encoder_step`` (rad): the controller sees each joint angle rounded to a whole number of
     encoder steps (2 pi / counts per revolution); ``angle_filter_tau`` (s): it sees the angles
-    through a first-order low-pass filter (discrete, one update per control period). Both 0: the
+    through a first-order low-pass filter (discrete, one update per control period), on the joints
+    ``filtered_joints`` (indices 0..3; joint 4 left out keeps the rotational loop stable). Both 0: the
     env's own measurement, bit for bit. ``link6_com_offset`` (m): link 6's centre of mass moved
     off the joint-4 axis along its x (the paper's model gives tau_4 != 0; ours has it on the axis).
     """
 
     def __init__(self, *, encoder_step: float = 0.0, angle_filter_tau: float = 0.0,
-                 link6_com_offset: float = 0.0, setpoint_profile: str = "trapezoidal", **kwargs):
+                 filtered_joints: tuple[int, ...] = (0, 1, 2, 3), link6_com_offset: float = 0.0,
+                 setpoint_profile: str = "trapezoidal", **kwargs):
         for name, v in (("encoder_step", encoder_step), ("angle_filter_tau", angle_filter_tau),
                         ("link6_com_offset", link6_com_offset)):
             if not np.isfinite(v) or v < 0:
@@ -48,7 +50,10 @@ class StudyScara(ScaraTrackingEnv):
         if setpoint_profile not in ("trapezoidal", "cycloidal"):
             raise ValueError("setpoint_profile must be 'trapezoidal' or 'cycloidal', "
                              f"got {setpoint_profile!r}")
+        if not set(filtered_joints) <= {0, 1, 2, 3}:
+            raise ValueError(f"filtered_joints must be indices in 0..3, got {filtered_joints!r}")
         super().__init__(**kwargs)
+        self.filtered_joints = list(filtered_joints)
         self.encoder_step, self.angle_filter_tau = float(encoder_step), float(angle_filter_tau)
         self._filtered = None
         if link6_com_offset:
@@ -72,7 +77,8 @@ class StudyScara(ScaraTrackingEnv):
                 self._filtered = theta.copy()
             self._filtered = self._filtered + self.control_dt / (self.angle_filter_tau + self.control_dt) * (
                 theta - self._filtered)
-            theta = self._filtered.copy()
+            theta = theta.copy()
+            theta[self.filtered_joints] = self._filtered[self.filtered_joints]
         return theta
 
     def _scenario_classical_command(self) -> np.ndarray:
@@ -128,9 +134,10 @@ def score(metrics: dict[str, dict]) -> dict:
     ``mean_over_max``: our e_mean / e_max over the paper's (1 = the errors' time shape matches);
     ``ise_kdhd_pct``, ``ise_khd_pct``: ISE change against KD (paper -8.7, -16.2); ``tau4_kd``:
     KD's tau_4 (paper 1.67 N m); ``within_5``, ``within_25``: Table 2's 36 value entries (and KD's
-    ICE) within 5 % and 25 %."""
-    if any(m["diverged"] for m in metrics.values()):
-        return {"diverged": True}
+    ICE) within 5 % and 25 %; ``diverged``: the cases that diverged (then nothing else)."""
+    failed = [c for c, m in metrics.items() if m["diverged"]]
+    if failed:  # a diverged case has no numbers to score: say which
+        return {"diverged": failed}
     p = PAPER_TABLE_2
 
     def gmean(pairs):
@@ -152,7 +159,7 @@ def score(metrics: dict[str, dict]) -> dict:
         "ise_kdhd_pct": 100 * (ours("KDHD", "ise") / ours("KD", "ise") - 1),
         "ise_khd_pct": 100 * (ours("KHD", "ise") / ours("KD", "ise") - 1),
         "tau4_kd": ours("KD", "tau_4_max"),
-        "diverged": False,
+        "diverged": [],
     }
     entries = [(p[c][q], ours(c, q)) for c in cases for q in p[c] if q != "ice" or c == "KD"]
     rel = [abs(o / pv - 1) for pv, o in entries]
@@ -169,6 +176,8 @@ HYPOTHESES = [
     ("encoder 14 bit", "angles quantised to 2 pi / 2^14 (3.8e-4 rad)", {"encoder_step": 2 * np.pi / 2**14}),
     ("angle filter 5 ms", "measured angles low-passed, tau = 5 ms", {"angle_filter_tau": 0.005}),
     ("angle filter 10 ms", "measured angles low-passed, tau = 10 ms", {"angle_filter_tau": 0.010}),
+    ("angle filter 5 ms, joints 1-3", "the same, joint 4 exact (the rotation stays stable)",
+     {"angle_filter_tau": 0.005, "filtered_joints": (0, 1, 2)}),
     ("velocity derivative", "e^(1) = xdot_d - J thetadot, not a backward difference",
      {"error_derivative": "velocity"}),
     ("GL memory n = 100", "the half derivative's memory 100 samples, not 10", {"filter_order": 100}),
@@ -177,6 +186,8 @@ HYPOTHESES = [
     ("cycloidal s-curve", "sinusoidal acceleration, peak 10.5 m/s^2", {"setpoint_profile": "cycloidal"}),
     ("Ts = 10 ms", "the control period twice the stated 5 ms", {"control_dt": 0.010}),
     ("one-sample delay", "the torque applied one period late", {"action_delay": 1}),
+    ("K = 4e4 (diagnostic)", "a uniformly softer arm: half our stiffness (no basis in the paper)",
+     {"k_xyz": 4e4}),
     ("link 6 c.o.m. 2 cm off axis", "what makes tau_4 != 0 (paper 1.67 N m)", {"link6_com_offset": 0.02}),
     ("link 6 c.o.m. 5 cm off axis", "the same, 5 cm", {"link6_com_offset": 0.05}),
 ]
@@ -226,7 +237,7 @@ def _print(rows, defs):
     print(f"{'hypothesis':28s} " + " ".join(f"{c:>13s}" for c in cols))
     for r in rows:
         if r["diverged"]:
-            print(f"{r['label']:28s} diverged")
+            print(f"{r['label']:28s} diverged: {', '.join(r['diverged'])}")
             continue
         print(f"{r['label']:28s} " + " ".join(
             f"{r[c]:13d}" if isinstance(r[c], int) else f"{r[c]:13.3g}" for c in cols))

@@ -8,7 +8,7 @@ against the whole table at once (one factor that explains many entries is a find
 fit is not). Nothing here changes the env's defaults: the variants are study-only subclasses and
 keyword arguments.
 
-``python -m fo_envs.envs.scara.studies`` prints the table (about 40 episodes, a few minutes).
+``python -m fo_envs.envs.scara.studies`` prints the table (51 episodes, about 4 min).
 """
 
 from __future__ import annotations
@@ -188,7 +188,8 @@ HYPOTHESES = [
     ("one-sample delay", "the torque applied one period late", {"action_delay": 1}),
     ("K = 4e4 (diagnostic)", "a uniformly softer arm: half our stiffness (no basis in the paper)",
      {"k_xyz": 4e4}),
-    ("link 6 c.o.m. 2 cm off axis", "what makes tau_4 != 0 (paper 1.67 N m)", {"link6_com_offset": 0.02}),
+    ("link 6 c.o.m. 1 cm off axis", "what makes tau_4 != 0 (paper 1.67 N m)", {"link6_com_offset": 0.01}),
+    ("link 6 c.o.m. 2 cm off axis", "the same, 2 cm", {"link6_com_offset": 0.02}),
     ("link 6 c.o.m. 5 cm off axis", "the same, 5 cm", {"link6_com_offset": 0.05}),
 ]
 

@@ -70,5 +70,20 @@ def test_link6_offset_mirror_symmetry():
     assert mp["e_max"] == pytest.approx(m0["e_max"], rel=0.01)
 
 
+def test_rotor_inertia_adds_to_the_joint_mass_matrix():
+    """joint_armature adds exactly its value to joints 1-3's diagonal of the mass matrix, and it
+    survives reset (which resets the payload and calls mj_setConst)."""
+    import mujoco
+
+    def diag(env):
+        env.reset(seed=0)
+        m = np.zeros((env.arm.model.nv, env.arm.model.nv))
+        mujoco.mj_fullM(env.arm.model, env.arm.data, m)
+        return np.diag(m)[env.arm._vadr]
+
+    added = diag(StudyScara(joint_armature=0.5)) - diag(StudyScara())
+    np.testing.assert_allclose(added, [0.5, 0.5, 0.5, 0.0], atol=1e-12)
+
+
 def test_score_of_a_diverged_variant():
     assert score({"KD": {"diverged": False}, "KHD": {"diverged": True}}) == {"diverged": ["KHD"]}

@@ -8,7 +8,7 @@ against the whole table at once (one factor that explains many entries is a find
 fit is not). Nothing here changes the env's defaults: the variants are study-only subclasses and
 keyword arguments.
 
-``python -m fo_envs.envs.scara.studies`` prints the table (51 episodes, about 4 min).
+``python -m fo_envs.envs.scara.studies`` prints the table (60 episodes, about 5 min).
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from fo_envs.core.trajectories import GoReturnSetpoint
@@ -38,13 +39,16 @@ class StudyScara(ScaraTrackingEnv):
     ``filtered_joints`` (indices 0..3; joint 4 left out keeps the rotational loop stable). Both 0: the
     env's own measurement, bit for bit. ``link6_com_offset`` (m): link 6's centre of mass moved
     off the joint-4 axis along its x (the paper's model gives tau_4 != 0; ours has it on the axis).
+    ``joint_armature`` (kg m^2): a rotor inertia reflected onto each of joints 1-3 (the paper gives
+    no motor or transmission inertia), unknown to the controller like the links' inertias.
     """
 
     def __init__(self, *, encoder_step: float = 0.0, angle_filter_tau: float = 0.0,
                  filtered_joints: tuple[int, ...] = (0, 1, 2, 3), link6_com_offset: float = 0.0,
+                 joint_armature: float = 0.0,
                  setpoint_profile: str = "trapezoidal", **kwargs):
         for name, v in (("encoder_step", encoder_step), ("angle_filter_tau", angle_filter_tau),
-                        ("link6_com_offset", link6_com_offset)):
+                        ("link6_com_offset", link6_com_offset), ("joint_armature", joint_armature)):
             if not np.isfinite(v) or v < 0:
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
         if setpoint_profile not in ("trapezoidal", "cycloidal"):
@@ -59,6 +63,9 @@ class StudyScara(ScaraTrackingEnv):
         if link6_com_offset:
             # set_payload (at every reset) restores link 6's c.o.m. from this copy
             self.arm._ipos6 = self.arm._ipos6 + np.array([link6_com_offset, 0.0, 0.0])
+        if joint_armature:  # reflected rotor inertia on joints 1-3 (mj_setConst: MuJoCo's derived sizes)
+            self.arm.model.dof_armature[self.arm._vadr[:3]] += joint_armature
+            mujoco.mj_setConst(self.arm.model, self.arm.data)
         if setpoint_profile == "cycloidal":
             sp = self.paper_setpoint
             self.paper_setpoint = self.setpoint = CycloidalGoReturn(sp.x0, sp.displacements, sp.t_mov,
@@ -186,6 +193,9 @@ HYPOTHESES = [
     ("cycloidal s-curve", "sinusoidal acceleration, peak 10.5 m/s^2", {"setpoint_profile": "cycloidal"}),
     ("Ts = 10 ms", "the control period twice the stated 5 ms", {"control_dt": 0.010}),
     ("one-sample delay", "the torque applied one period late", {"action_delay": 1}),
+    ("rotor inertia 0.3 kg m^2", "a reflected motor inertia on joints 1-3", {"joint_armature": 0.3}),
+    ("rotor inertia 0.6 kg m^2", "the same, 0.6 kg m^2", {"joint_armature": 0.6}),
+    ("rotor inertia 1 kg m^2", "the same, 1 kg m^2", {"joint_armature": 1.0}),
     ("K = 4e4 (diagnostic)", "a uniformly softer arm: half our stiffness (no basis in the paper)",
      {"k_xyz": 4e4}),
     ("link 6 c.o.m. 1 cm off axis", "what makes tau_4 != 0 (paper 1.67 N m)", {"link6_com_offset": 0.01}),

@@ -10,6 +10,13 @@ bare physics speed the env keeps (1 = no overhead). Both loops are warmed up fir
 ``run_all(steps)`` (``fo-envs bench --all``) measures every registered env the same way, one after
 the other in one process, and prints a table; with ``--json``, one JSON object per env and line (with
 its ``env`` id and ``substeps``) on stdout, the table on stderr. Progress goes to stderr.
+
+``measure_vector(env_id, num_envs, steps)`` (``fo-envs bench --vector N``, with or without ``--all``)
+times the native vector env (``gym.make_vec(id, num_envs=N)``, fo_envs.core.vector) over ``steps`` env
+steps in all (``steps // N`` batch steps, autoreset included) against one ``gym.make`` env over the same
+``steps``, in the same run: ``speedup = vector_env_steps_per_s / env_steps_per_s``. A run with
+``workers=1`` (the whole batch in this process) separates what the worker processes give from what
+stepping the batch without ``gym.make``'s wrappers gives.
 """
 
 from __future__ import annotations
@@ -42,6 +49,81 @@ def _time_physics(model, data, n_substeps: int, steps: int) -> float:
     for _ in range(steps):
         mujoco.mj_step(model, data, nstep=n_substeps)
     return time.perf_counter() - t0
+
+
+def _time_vector(venv, batch_steps: int) -> float:
+    zero = np.zeros(venv.action_space.shape)
+    t0 = time.perf_counter()
+    for _ in range(batch_steps):
+        venv.step(zero)
+    return time.perf_counter() - t0
+
+
+def measure_vector(env_id: str = DEFAULT_ENV, num_envs: int = 16, steps: int = 3000) -> dict[str, float]:
+    """Time the native vector env of ``num_envs`` against one env, ``steps`` env steps each; returns
+    ``{"num_envs", "workers", "env_steps_per_s", "vector_env_steps_per_s",
+    "vector_one_worker_env_steps_per_s", "speedup", "speedup_one_worker"}``."""
+    steps = _check_steps(steps)
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+        raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+    register_all()
+    env = gym.make(env_id, action_mode="residual")
+    try:
+        env.reset(seed=0)
+        _time_env(env, max(10, min(steps // 10, 200)))
+        env.reset(seed=0)
+        single_rate = steps / _time_env(env, steps)
+    finally:
+        env.close()
+    batch_steps = max(1, steps // num_envs)
+    rates = {}
+    for key, workers in (("vector", None), ("one_worker", 1)):
+        venv = gym.make_vec(env_id, num_envs=num_envs, action_mode="residual", workers=workers)
+        try:
+            venv.reset(seed=0)
+            _time_vector(venv, max(2, min(batch_steps // 10, 20)))
+            venv.reset(seed=0)
+            rates[key] = num_envs * batch_steps / _time_vector(venv, batch_steps)
+            rates[key + "_workers"] = venv.unwrapped.workers
+        finally:
+            venv.close()
+    return {"num_envs": num_envs, "workers": rates["vector_workers"], "env_steps_per_s": single_rate,
+            "vector_env_steps_per_s": rates["vector"],
+            "vector_one_worker_env_steps_per_s": rates["one_worker"],
+            "speedup": rates["vector"] / single_rate, "speedup_one_worker": rates["one_worker"] / single_rate}
+
+
+def run_vector(num_envs: int, steps: int = 3000, as_json: bool = False, env_ids=None) -> list[dict]:
+    """``measure_vector`` for ``env_ids`` (default: every registered env) in one run; prints a table,
+    or with ``as_json`` one JSON object per env and line (the table then on stderr)."""
+    steps = _check_steps(steps)
+    ids = list(ENVS) if env_ids is None else list(env_ids)
+    unknown = [i for i in ids if i not in ENVS]
+    if unknown:
+        raise ValueError(f"unknown env id(s) {unknown}; valid: {', '.join(ENVS)}")
+    rows = []
+    for k, env_id in enumerate(ids, 1):
+        print(f"[{k}/{len(ids)}] {env_id}: {steps} steps of one env, then of {num_envs} in the native "
+              "vector env (worker processes, then in this process) ...", file=sys.stderr, flush=True)
+        row = {"env": env_id, **measure_vector(env_id, num_envs, steps)}
+        rows.append(row)
+        if as_json:
+            print(json.dumps(row), flush=True)
+    print(format_vector_table(rows, steps), file=sys.stderr if as_json else sys.stdout)
+    return rows
+
+
+def format_vector_table(rows: list[dict], steps: int) -> str:
+    """The Markdown table of ``run_vector``'s rows."""
+    lines = [f"native vector env (gym.make_vec) against one gym.make env, {steps} env steps each "
+             "(residual, zero action), one run:", "",
+             "| env | N | one env steps/s | vector env steps/s | speedup | in one process: steps/s "
+             "| speedup |", "|---|---|---|---|---|---|---|"]
+    lines += [f"| {r['env']} | {r['num_envs']} | {r['env_steps_per_s']:,.0f} "
+              f"| {r['vector_env_steps_per_s']:,.0f} ({r['workers']} workers) | {r['speedup']:.2f}x "
+              f"| {r['vector_one_worker_env_steps_per_s']:,.0f} | {r['speedup_one_worker']:.2f}x |"
+              for r in rows]
+    return "\n".join(lines)
 
 
 def _check_steps(steps) -> int:

@@ -9,7 +9,7 @@
     fo-envs train ENV_ID [--algo sac|td3|ppo|sbx_sac] [--recipe FILE] [--base NAME] [--steps N]
                  [--seed S | --seeds K ... [--jobs N]] [--out DIR]
     fo-envs reproduce (SCENARIO | --all) [--summary] [--jobs N] [--json] [--out DIR] [--quick]
-    fo-envs bench [ENV_ID | --all] [--steps N] [--json]
+    fo-envs bench [ENV_ID | --all] [--steps N] [--vector N] [--json]
     fo-envs sweep CONFIG --out DIR [--backend local|ray] [--workers N] [--address ADDR]
                  [--search optuna --trials N]
 
@@ -218,7 +218,12 @@ def cmd_bench(args, parser) -> int:
         parser.error(f"--steps must be >= 1, got {args.steps}")
     from fo_envs import bench
 
-    if args.all:
+    if args.vector is not None:
+        if args.vector < 1:
+            parser.error(f"--vector must be >= 1 (the number of envs), got {args.vector}")
+        bench.run_vector(args.vector, steps=args.steps, as_json=args.json,
+                         env_ids=None if args.all else [env_id])
+    elif args.all:
         bench.run_all(steps=args.steps, as_json=args.json)
     else:
         bench.run(env_id, steps=args.steps, as_json=args.json)
@@ -351,6 +356,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="every registered env in one run: a table (env, env steps/s, bare physics "
                         "steps/s, ratio); with --json one JSON object per env and line")
     p.add_argument("--steps", type=int, default=3000, help="steps to time (default: %(default)s)")
+    p.add_argument("--vector", type=int, default=None, metavar="N",
+                   help="time the native vector env of N envs (gym.make_vec) against one env instead, "
+                        "in worker processes and in one process (with --all: every env)")
     p.add_argument("--json", action="store_true",
                    help='print one JSON object {"env_steps_per_s", "physics_only_steps_per_s", "ratio"} '
                         "instead of the text report")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import partial
 
 from gymnasium.envs.registration import load_env_creator, register, registry
 
@@ -105,8 +106,16 @@ ENVS: dict[str, EnvSpec] = {
 def register_all() -> None:
     for spec in ENVS.values():
         if spec.env_id not in registry:
+            # gym.make_vec(id, num_envs=N) builds the native vector env (fo_envs.core.vector)
             register(id=spec.env_id, entry_point=spec.entry_point, max_episode_steps=None,
-                     kwargs=dict(spec.kwargs))
+                     kwargs=dict(spec.kwargs), vector_entry_point=partial(_vector_env, spec.entry_point))
+
+
+def _vector_env(entry_point: str, **kwargs):
+    """``fo_envs.core.vector.make_vector_env``, imported on first use (``import fo_envs`` stays light)."""
+    from fo_envs.core.vector import make_vector_env
+
+    return make_vector_env(entry_point, **kwargs)
 
 
 def env_spec(env_id: str) -> EnvSpec:

@@ -64,3 +64,28 @@ def test_cli_refuses_an_env_id_with_all(capsys):
         main(["bench", "fo_envs/InertialAxis-v0", "--all"])
     assert e.value.code == 2
     assert "give an ENV_ID or --all, not both" in capsys.readouterr().err
+
+
+VECTOR_KEYS = {"env", "num_envs", "workers", "env_steps_per_s", "vector_env_steps_per_s",
+               "vector_one_worker_env_steps_per_s", "speedup", "speedup_one_worker"}
+
+
+def test_run_vector_rows_json_and_table(capsys):
+    rows = bench.run_vector(3, steps=6, as_json=True, env_ids=TWO)
+    captured = capsys.readouterr()
+    assert [json.loads(line) for line in captured.out.strip().splitlines()] == rows
+    for row, env_id in zip(rows, TWO, strict=True):
+        assert set(row) == VECTOR_KEYS and row["env"] == env_id and row["num_envs"] == 3
+        assert row["speedup"] == pytest.approx(row["vector_env_steps_per_s"] / row["env_steps_per_s"])
+        assert row["speedup_one_worker"] == pytest.approx(
+            row["vector_one_worker_env_steps_per_s"] / row["env_steps_per_s"])
+    assert "| fo_envs/CableAnkleRehab-v0 | 3 |" in captured.err
+
+
+def test_cli_bench_vector(capsys):
+    assert main(["bench", "fo_envs/InertialAxis-v0", "--vector", "2", "--steps", "4"]) == 0
+    assert "| fo_envs/InertialAxis-v0 | 2 |" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["bench", "--vector", "0"])
+    with pytest.raises(ValueError, match="num_envs must be an integer >= 1"):
+        bench.measure_vector("fo_envs/InertialAxis-v0", 0, 4)

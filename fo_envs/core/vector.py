@@ -1,0 +1,428 @@
+"""The native vector env: N copies of one scenario, in batches, one batch per worker process
+(issue 16, item 3).
+
+``gym.make_vec(id, num_envs=N)`` builds a :class:`ControlledVectorEnv` for every fo_envs id (its
+``vector_entry_point``; ``vectorization_mode="sync"`` or ``"async"`` still give Gymnasium's own).
+
+Why batches. Each env spends most of a step in Python (its controller, reward and observation), so
+a process per core is what runs N envs faster, and the cost of a process hop must be paid once per
+batch, not once per env. Measured on this project's 2-core machine (docs/benchmark.md, "Vector envs"):
+Gymnasium's ``AsyncVectorEnv`` (one process per env) ran at 0.52x one env's steps/s on the SCARA,
+about 1 ms of inter-process cost per env step; threads in one process did not pay either, since the
+GIL comes back after every short ``mj_step`` call (0.55x-1.06x of serial on 16 envs).
+
+So the N envs are split into ``workers`` contiguous batches (env i is in batch ``i * workers // N``
+order); each worker process steps its batch with Gymnasium's ``SyncVectorEnv`` of the env class
+itself (no ``gym.make`` checker wrappers: each env refuses ``step`` before ``reset`` itself), and the
+parent sends one message per worker per step. ``workers=1`` runs the one batch in this process.
+
+Env i is the env ``gym.make`` builds, unwrapped, and is stepped by the same code, so it gives exactly
+the single env's trajectory for its seed (tests/core/test_vector.py). Seeds, ``reset_mask`` and
+autoreset follow Gymnasium's rules as ``SyncVectorEnv`` does: ``reset(seed=s)`` seeds env i with
+``s + i``; ``autoreset_mode`` is ``next_step`` (the default), ``same_step`` or ``disabled``; infos are
+Gymnasium's dict of arrays with ``_key`` masks, merged across batches.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import sys
+import time
+import traceback
+from functools import partial
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from fo_envs.core.controlled_env import ControlledEnv
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its affinity, not the machine's count)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+def _check_count(name: str, value, *, allow_none: bool = False) -> int | None:
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        extra = " (or None)" if allow_none else ""
+        raise ValueError(f"{name} must be an integer >= 1{extra}, got {value!r}")
+    return int(value)
+
+
+def batch_sizes(num_envs: int, workers: int) -> list[int]:
+    """The sizes of ``workers`` contiguous batches of ``num_envs`` envs, as equal as they can be
+    (the first ``num_envs % workers`` one larger)."""
+    q, r = divmod(num_envs, workers)
+    return [q + (w < r) for w in range(workers)]
+
+
+def _sync_batch(env_class: type, n: int, env_kwargs: dict, autoreset_mode) -> SyncVectorEnv:
+    return SyncVectorEnv([partial(env_class, **env_kwargs)] * n, copy=False, autoreset_mode=autoreset_mode)
+
+
+def _handle(venv: SyncVectorEnv, command: str, args: tuple):
+    """One request to a batch: what it returns is sent back to the parent."""
+    if command == "step":
+        return venv.step(args[0])
+    if command == "reset":
+        seeds, options = args
+        return venv.reset(seed=seeds, options=options)
+    if command == "call":
+        name, a, kw = args
+        return venv.call(name, *a, **kw)
+    if command == "get_attr":
+        return venv.get_attr(args[0])
+    if command == "set_attr":
+        name, values = args
+        return venv.set_attr(name, values)
+    if command == "render":
+        return venv.render()
+    if command == "spaces":
+        return (venv.single_observation_space, venv.single_action_space, venv.metadata, venv.render_mode)
+    raise ValueError(f"unknown request {command!r}")
+
+
+def _worker(conn, env_class: type, n: int, env_kwargs: dict, autoreset_mode: str) -> None:
+    """A worker process: builds its batch, then answers requests until ``close`` (or the pipe ends)."""
+    try:
+        venv = _sync_batch(env_class, n, env_kwargs, autoreset_mode)
+        conn.send((True, None))
+    except Exception as exc:  # a bad keyword: the parent raises it
+        conn.send((False, _portable(exc)))
+        conn.close()
+        return
+    try:
+        while True:
+            try:
+                _wait_for(conn)
+                command, args = conn.recv()
+            except EOFError:  # the parent has gone
+                break
+            if command == "close":
+                venv.close()
+                conn.send((True, None))
+                break
+            try:
+                conn.send((True, _handle(venv, command, args)))
+            except Exception as exc:
+                conn.send((False, _portable(exc)))
+    finally:
+        conn.close()
+
+
+#: how long a waiting process polls its pipe before it sleeps on it (s). On this project's machine
+#: a process that sleeps between steps comes back slower (cold caches on its core): measured,
+#: a worker's batch step took 4.0-4.5 ms after sleeping against 2.4 ms in a busy loop
+SPIN_S = 0.002
+
+
+def _wait_for(conn, spin_s: float | None = None) -> None:
+    """Return when ``conn`` has a message: poll it for ``spin_s`` (default ``SPIN_S``), then block."""
+    spin_s = SPIN_S if spin_s is None else spin_s
+    if spin_s > 0:
+        end = time.perf_counter() + spin_s
+        while time.perf_counter() < end:
+            if conn.poll():
+                return
+    conn.poll(None)
+
+
+def _portable(exc: BaseException) -> BaseException:
+    """``exc`` if it pickles (to be raised in the parent as it is), else a RuntimeError with its text."""
+    import pickle
+
+    try:
+        pickle.dumps(exc)
+        return exc
+    except Exception:
+        return RuntimeError("".join(traceback.format_exception_only(type(exc), exc)).strip())
+
+
+class _LocalBatch:
+    """A batch in this process, with the remote batch's send/receive interface."""
+
+    def __init__(self, env_class, n, env_kwargs, autoreset_mode):
+        self.venv = _sync_batch(env_class, n, env_kwargs, autoreset_mode)
+        self._result = None
+
+    def send(self, command: str, *args) -> None:
+        try:
+            self._result = (True, _handle(self.venv, command, args))
+        except Exception as exc:  # raised by receive(), as a worker's error is
+            self._result = (False, exc)
+
+    def receive(self):
+        (ok, value), self._result = self._result, None
+        if not ok:
+            raise value
+        return value
+
+    def close(self) -> None:
+        self.venv.close()
+
+
+class _RemoteBatch:
+    """A batch in a worker process, reached through a pipe."""
+
+    def __init__(self, context, env_class, n, env_kwargs, autoreset_mode, index: int):
+        self.index = index
+        self.conn, child = context.Pipe()
+        self.process = context.Process(target=_worker, args=(child, env_class, n, env_kwargs, autoreset_mode),
+                                       name=f"fo_envs-vector-{index}", daemon=True)
+        self.process.start()
+        child.close()
+
+    def send(self, command: str, *args) -> None:
+        self.conn.send((command, args))
+
+    def receive(self):
+        try:
+            _wait_for(self.conn)
+            ok, value = self.conn.recv()
+        except EOFError:
+            raise RuntimeError(f"worker {self.index} of the vector env has died "
+                               f"(exit code {self.process.exitcode})") from None
+        if not ok:
+            raise value
+        return value
+
+    def close(self) -> None:
+        if self.process.is_alive():
+            try:
+                self.send("close")
+                self.receive()
+            except (BrokenPipeError, EOFError, RuntimeError, OSError):
+                pass
+            self.process.join(timeout=5)
+        if self.process.is_alive():
+            self.process.terminate()
+            self.process.join()
+        self.conn.close()
+
+
+class ControlledVectorEnv(VectorEnv):
+    """``num_envs`` envs of ``env_class(**env_kwargs)`` in ``workers`` batches.
+
+    ``workers`` (default: the cores this process may use, at most ``num_envs``) counts this process:
+    batch 0 steps here while the ``workers - 1`` worker processes step the others; 1 steps every env
+    here. ``autoreset_mode`` is ``SyncVectorEnv``'s. ``context`` is the multiprocessing start method
+    of the workers: None (the default) is the platform's, as for Gymnasium's ``AsyncVectorEnv``
+    (``fork`` on Linux before Python 3.14); give ``"forkserver"`` or ``"spawn"`` from a process that
+    runs threads (JAX, PyTorch), with the script's work under ``if __name__ == "__main__":`` as
+    those methods need."""
+
+    def __init__(self, env_class: type, num_envs: int, *, workers: int | None = None,
+                 autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP, context: str | None = None,
+                 **env_kwargs):
+        if not (isinstance(env_class, type) and issubclass(env_class, ControlledEnv)):
+            raise TypeError(f"env_class must be a ControlledEnv subclass, got {env_class!r}")
+        num_envs = _check_count("num_envs", num_envs)
+        workers = _check_count("workers", workers, allow_none=True)
+        if workers is None:
+            workers = min(available_cores(), num_envs)
+        if workers > num_envs:
+            raise ValueError(f"workers must be at most num_envs ({num_envs}): a worker steps at least one "
+                             f"env; got workers={workers}")
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(f"autoreset_mode must be one of {[m.value for m in AutoresetMode]}, "
+                             f"got {autoreset_mode!r}") from None
+        if context is not None and context not in mp.get_all_start_methods():
+            raise ValueError(f"context must be a start method of this platform: "
+                             f"{mp.get_all_start_methods()}, got {context!r}")
+        self.env_class = env_class
+        self.num_envs = num_envs
+        self.workers = workers
+        self.autoreset_mode = mode
+        self.sizes = batch_sizes(num_envs, workers)
+        self._offsets = np.cumsum([0, *self.sizes]).tolist()
+        self._batches: list = []
+        self._ended = np.zeros(num_envs, bool)  # the envs whose last step ended an episode
+        self.closed = False
+        ctx = mp.get_context(context)
+        try:
+            # the workers first (they build their batches while this process builds batch 0)
+            remote = [_RemoteBatch(ctx, env_class, n, env_kwargs, mode.value, w)
+                      for w, n in enumerate(self.sizes[1:], 1)]
+            self._batches = [_LocalBatch(env_class, self.sizes[0], env_kwargs, mode.value), *remote]
+            for batch in remote:
+                batch.receive()  # built, or the error (e.g. a bad keyword) raised here
+        except BaseException:
+            for batch in locals().get("remote", ()):
+                batch.close()
+            self._close_batches()
+            raise
+        local = self._batches[0].venv
+        self.single_observation_space = local.single_observation_space
+        self.single_action_space = local.single_action_space
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.metadata = {**local.metadata, "autoreset_mode": mode}
+        self.render_mode = local.render_mode
+
+    def _request(self, command: str, per_batch_args: list[tuple] | None = None, only=None) -> dict:
+        """Send ``command`` (with ``per_batch_args[w]``) to every batch (or those in ``only``): the
+        workers first, then batch 0 runs here while they work; returns {batch: its answer}."""
+        chosen = range(self.workers) if only is None else only
+        for w in chosen:
+            if w > 0:
+                self._batches[w].send(command, *(per_batch_args[w] if per_batch_args else ()))
+        if 0 in chosen:
+            self._batches[0].send(command, *(per_batch_args[0] if per_batch_args else ()))
+        # every batch's answer is taken before an error is raised: a pipe left holding one would
+        # answer the next request
+        answers, error = {}, None
+        for w in chosen:
+            try:
+                answers[w] = self._batches[w].receive()
+            except Exception as exc:
+                error = error or exc
+        if error is not None:
+            raise error
+        return answers
+
+    def _slice(self, values, w: int):
+        return values[self._offsets[w]:self._offsets[w + 1]]
+
+    # ---- Gymnasium VectorEnv API ---------------------------------------------------
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        if seed is None:
+            seeds = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"If seeds are passed as a list the length must match num_envs={self.num_envs} "
+                             f"but got length={len(seeds)}.")
+        mask = None
+        if options is not None and "reset_mask" in options:
+            options = dict(options)
+            mask = options.pop("reset_mask")
+            if not isinstance(mask, np.ndarray):
+                raise TypeError(f"`options['reset_mask']` must be a numpy array, got {type(mask)}")
+            if mask.shape != (self.num_envs,):
+                raise ValueError(f"`options['reset_mask']` must have shape `({self.num_envs},)`, "
+                                 f"got {mask.shape}")
+            if mask.dtype != np.bool_:
+                raise TypeError(f"`options['reset_mask']` must have `dtype=np.bool_`, got {mask.dtype}")
+            if not np.any(mask):
+                raise ValueError("`options['reset_mask']` must contain a boolean array with at least one "
+                                 f"True value, got reset_mask={mask}")
+        if mask is None:
+            results = self._request("reset", [(self._slice(seeds, w), options) for w in range(self.workers)])
+        else:  # only the batches with an env to reset; each gets its part of the mask
+            only = [w for w in range(self.workers) if self._slice(mask, w).any()]
+            args = [(self._slice(seeds, w), {**(options or {}), "reset_mask": self._slice(mask, w)})
+                    for w in range(self.workers)]
+            results = self._request("reset", args, only=only)
+        self._ended = np.zeros(self.num_envs, bool) if mask is None else self._ended & ~mask
+        # a batch not reset keeps its last observation
+        obs = np.concatenate([results[w][0] if w in results else self._slice(self._last_obs, w)
+                              for w in range(self.workers)])
+        self._last_obs = obs
+        infos = merge_infos([results[w][1] if w in results else {} for w in range(self.workers)], self.sizes)
+        return obs.copy(), infos
+
+    def step(self, actions):
+        actions = np.asarray(actions)
+        if actions.shape[:1] != (self.num_envs,):
+            raise ValueError(f"actions must have one row per env: shape ({self.num_envs}, "
+                             f"{', '.join(map(str, self.single_action_space.shape))}), got {actions.shape}")
+        if self.autoreset_mode == AutoresetMode.DISABLED and self._ended.any():
+            raise RuntimeError(f"envs {np.flatnonzero(self._ended).tolist()} of the batch have ended their "
+                               "episodes: with autoreset_mode 'Disabled', reset them "
+                               "(reset(options={'reset_mask': mask})) before stepping")
+        results = self._request("step", [(self._slice(actions, w),) for w in range(self.workers)])
+        parts = [results[w] for w in range(self.workers)]
+        obs = np.concatenate([p[0] for p in parts])
+        terminated, truncated = np.concatenate([p[2] for p in parts]), np.concatenate([p[3] for p in parts])
+        self._last_obs = obs
+        self._ended = terminated | truncated
+        return (obs.copy(), np.concatenate([p[1] for p in parts]), terminated, truncated,
+                merge_infos([p[4] for p in parts], self.sizes))
+
+    def call(self, name: str, *args, **kwargs) -> tuple:
+        results = self._request("call", [(name, args, kwargs)] * self.workers)
+        return tuple(r for w in range(self.workers) for r in results[w])
+
+    def get_attr(self, name: str) -> tuple:
+        results = self._request("get_attr", [(name,)] * self.workers)
+        return tuple(r for w in range(self.workers) for r in results[w])
+
+    def set_attr(self, name: str, values) -> None:
+        if not isinstance(values, (list, tuple)):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(f"values must be a list or tuple of length num_envs={self.num_envs}, "
+                             f"got length {len(values)}")
+        self._request("set_attr", [(name, list(self._slice(values, w))) for w in range(self.workers)])
+
+    def render(self) -> tuple:
+        results = self._request("render")
+        return tuple(f for w in range(self.workers) for f in results[w])
+
+    def close_extras(self, **kwargs) -> None:
+        self._close_batches()
+
+    def _close_batches(self) -> None:
+        for batch in self._batches:
+            try:
+                batch.close()
+            except Exception as exc:  # closing the others matters more
+                print(f"fo_envs vector env: closing a batch failed: {exc}", file=sys.stderr)
+        self._batches = []
+
+    def __repr__(self) -> str:
+        return (f"ControlledVectorEnv({self.env_class.__name__}, num_envs={self.num_envs}, "
+                f"workers={self.workers})")
+
+
+def merge_infos(parts: list[dict], sizes: list[int]) -> dict:
+    """One Gymnasium info dict (arrays of ``sum(sizes)``, ``_key`` masks) from one per batch; a key a
+    batch lacks is filled as ``SyncVectorEnv`` fills an env that lacks it: 0 / False / None, mask False."""
+    if len(parts) == 1:
+        return parts[0]
+    keys = list(dict.fromkeys(k for p in parts for k in p))
+    out = {}
+    for key in keys:
+        values = [p.get(key) for p in parts]
+        present = next(v for v in values if v is not None)
+        if isinstance(present, dict):
+            out[key] = merge_infos([v if v is not None else {} for v in values], sizes)
+            continue
+        dtype = present.dtype
+        filled = [v if v is not None else _missing(dtype, n) for v, n in zip(values, sizes, strict=True)]
+        out[key] = np.concatenate(filled).astype(dtype, copy=False)
+    return out
+
+
+def _missing(dtype: np.dtype, n: int) -> np.ndarray:
+    """Gymnasium's default for envs without a key (``VectorEnv._init_info_arrays``)."""
+    if np.issubdtype(dtype, np.number) or np.issubdtype(dtype, np.bool_):
+        return np.zeros(n, dtype=dtype)
+    return np.full(n, None, dtype=object)
+
+
+def make_vector_env(entry_point: str, num_envs: int = 1, **kwargs) -> ControlledVectorEnv:
+    """The ``vector_entry_point`` of every fo_envs id: ``entry_point`` is the env class's
+    ``"module:Class"``; ``kwargs`` are the env's keywords, with the vector env's ``workers``,
+    ``autoreset_mode`` and ``context`` (``gym.make_vec`` passes them all as keywords)."""
+    from gymnasium.envs.registration import load_env_creator
+
+    vector_keys = {k: kwargs.pop(k) for k in ("workers", "autoreset_mode", "context") if k in kwargs}
+    # gym.make_vec adds an id's max_episode_steps when it has one; ours have none (each env ends its
+    # own episode at its duration, fo_envs.registry), so a value here is a user's
+    if "max_episode_steps" in kwargs:
+        raise TypeError("fo_envs envs end their own episodes at their duration (s): pass duration=..., "
+                        f"not max_episode_steps={kwargs['max_episode_steps']!r}")
+    return ControlledVectorEnv(load_env_creator(entry_point), num_envs, **vector_keys, **kwargs)

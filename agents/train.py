@@ -196,12 +196,28 @@ def model_name(env_id: str, algo: str, base: str, seed: int) -> str:
     return f"{env_id.split('/')[-1]}_{base}_{algo}_seed{seed}"
 
 
-def make_env(env_id: str, env_kwargs: dict, monitor_file: str | None = None, reward_scale: float = 1.0):
-    """The training env: ``gym.make`` -> ``Monitor`` (raw reward) -> reward scaling for the learner."""
+def make_env(env_id: str, env_kwargs: dict, monitor_file: str | None = None, reward_scale: float = 1.0,
+             n_envs: int = 1):
+    """The training env: ``gym.make`` -> ``Monitor`` (raw reward) -> reward scaling for the learner.
+
+    With ``n_envs`` > 1, the native vector env of ``n_envs`` (``gym.make_vec``, fo_envs.core.vector;
+    its workers started by forkserver, as SB3's SubprocVecEnv's are: a forked torch or JAX is not
+    safe) in SB3's VecEnv (agents.vec_env) -> ``VecMonitor`` (raw reward) -> reward scaling."""
     from stable_baselines3.common.monitor import Monitor
 
     import fo_envs  # noqa: F401  (registers the ids)
 
+    if n_envs > 1:
+        import multiprocessing
+
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        from agents.vec_env import NativeVecEnv, ScaledRewardVecEnv
+
+        method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+        venv = gym.make_vec(env_id, num_envs=n_envs, autoreset_mode="SameStep", context=method, **env_kwargs)
+        vec = VecMonitor(NativeVecEnv(venv), filename=monitor_file)
+        return ScaledRewardVecEnv(vec, reward_scale) if reward_scale != 1.0 else vec
     env = Monitor(gym.make(env_id, **env_kwargs), filename=monitor_file, info_keywords=())
     if reward_scale != 1.0:
         env = gym.wrappers.TransformReward(env, _Scale(reward_scale))
@@ -299,7 +315,7 @@ def _build_model(algo: str, env, hp: dict, seed: int):
 
 
 def reconstruct_command(env_id, algo, base, steps, seed, out_dir, eval_freq=None, env_kwargs=None,
-                        reward_scale=None, recipe=None) -> str:
+                        reward_scale=None, recipe=None, n_envs=1) -> str:
     """The ``fo-envs train`` line equivalent to a ``train(...)`` call (every resolved value spelt out)."""
     parts = ["fo-envs", "train", env_id, "--algo", algo, "--base", base, "--steps", str(steps),
              "--seed", str(seed), "--out", str(out_dir)]
@@ -309,6 +325,8 @@ def reconstruct_command(env_id, algo, base, steps, seed, out_dir, eval_freq=None
         parts += ["--eval-freq", str(eval_freq)]
     if reward_scale is not None:
         parts += ["--reward-scale", str(reward_scale)]
+    if n_envs != 1:
+        parts += ["--n-envs", str(n_envs)]
     for key, value in (env_kwargs or {}).items():
         if key not in ("controller", "action_mode"):  # set by --base and residual mode
             parts += ["--env-kwarg", f"{key}={value!r}"]
@@ -373,6 +391,7 @@ def train(
     callbacks: list | None = None,
     recipe: str | Path | None = None,
     validation_episodes: int | None = None,
+    n_envs: int = 1,
 ) -> Path:
     """Train a residual ``algo`` agent in ``env_id``; return the path of the saved ``.zip``.
 
@@ -389,10 +408,11 @@ def train(
     ``progress`` shows SB3's progress bar (it needs ``tqdm`` and ``rich``; without them the
     run goes on without a bar and says so in one line). ``log_every`` (steps) sets the
     cadence of the reward / ETA log. ``callbacks`` are extra SB3 callbacks, run after the
-    built-in ones.
+    built-in ones. ``n_envs`` > 1 trains on that many envs at once, in the native vector env
+    (``make_env``); env w of them starts from the run's training-env seed + w.
     """
     return train_model(env_id, algo, base, steps, seed, out_dir, env_kwargs, progress, command, eval_freq,
-                       reward_scale, log_every, callbacks, recipe, validation_episodes)[1]
+                       reward_scale, log_every, callbacks, recipe, validation_episodes, n_envs=n_envs)[1]
 
 
 def train_model(
@@ -411,6 +431,7 @@ def train_model(
     callbacks: list | None = None,
     recipe: str | Path | None = None,
     validation_episodes: int | None = None,
+    n_envs: int = 1,
 ):
     """As :func:`train`, but return ``(model, zip_path, sidecar)`` with the in-memory model (the selected
     checkpoint)."""
@@ -421,6 +442,8 @@ def train_model(
         raise ValueError(f"reward_scale must be finite and > 0, got {reward_scale!r}")
     if isinstance(log_every, bool) or not isinstance(log_every, (int, np.integer)) or log_every <= 0:
         raise ValueError(f"log_every must be a positive integer (steps), got {log_every!r}")
+    if isinstance(n_envs, bool) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
+        raise ValueError(f"n_envs must be a positive integer (envs trained on at once), got {n_envs!r}")
     algo = algo.lower() if isinstance(algo, str) else algo
     if algo not in ALGOS:
         raise ValueError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
@@ -462,7 +485,7 @@ def train_model(
     stage = _staging_dir(out)
     env = eval_env = model = None
     try:
-        env = make_env(env_id, full_kwargs, str(stage / "monitor.csv"), hp["reward_scale"])
+        env = make_env(env_id, full_kwargs, str(stage / "monitor.csv"), hp["reward_scale"], int(n_envs))
         model = _build_model(algo, env, hp, seed)
         # SB3 seeded the env with the model seed; training episodes start from the run's own
         # train_env seed instead (worker w of the VecEnv gets train_env_seed(seed, 0) + w)
@@ -496,7 +519,8 @@ def train_model(
             "train_env_seed": train_env_seed(seed, 0),
             "command": command if command is not None else reconstruct_command(
                 env_id, algo, base, steps, seed, out_dir, eval_freq, full_kwargs, hp["reward_scale"],
-                None if default_recipe else rec.file),
+                None if default_recipe else rec.file, int(n_envs)),
+            "n_envs": int(n_envs),
             "recipe": rec.record(),
             "hyperparameters": {**hp, "policy": "MlpPolicy", "eval_freq": eval_freq},
             "validation": validation.record(),

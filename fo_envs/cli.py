@@ -151,6 +151,8 @@ def cmd_train(args, parser) -> int:
         parser.error(f"--log-every must be >= 1, got {args.log_every}")
     if args.jobs < 1:
         parser.error(f"--jobs must be >= 1, got {args.jobs}")
+    if args.n_envs < 1:
+        parser.error(f"--n-envs must be >= 1, got {args.n_envs}")
     try:
         from agents.multiseed import train_seeds
         from agents.recipes import load_recipe
@@ -166,7 +168,8 @@ def cmd_train(args, parser) -> int:
     # the flags given override the recipe's values; base and steps are resolved here, for the log
     base = args.base or recipe.base or spec.default_controller
     steps = args.steps if args.steps is not None else recipe.n_timesteps
-    extra = {"eval_freq": args.eval_freq, "reward_scale": args.reward_scale, "recipe": args.recipe}
+    extra = {"eval_freq": args.eval_freq, "reward_scale": args.reward_scale, "recipe": args.recipe,
+             "n_envs": args.n_envs if args.n_envs != 1 else None}
     extra = {"base": base, "steps": steps, **{k: v for k, v in extra.items() if v is not None}}
     kwargs = _env_kwargs(parser, args.env_kwarg) or None
     try:
@@ -322,6 +325,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-freq", type=int, default=None, metavar="STEPS",
                    help="validate every STEPS steps and at the end; the saved model is the best checkpoint "
                         "on the validation seeds (default: the recipe's eval_freq)")
+    p.add_argument("--n-envs", type=int, default=1, metavar="N",
+                   help="train on N envs at once, in the native vector env (gym.make_vec; one worker "
+                        "process per core); env w starts from the run's training-env seed + w "
+                        "(default: %(default)s)")
     p.add_argument("--log-every", type=int, default=1000, metavar="STEPS",
                    help="log the mean reward per step, the mean episode return and the ETA every STEPS "
                         "steps (default: %(default)s)")

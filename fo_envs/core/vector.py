@@ -78,6 +78,13 @@ def _handle(venv: SyncVectorEnv, command: str, args: tuple):
     if command == "call":
         name, a, kw = args
         return venv.call(name, *a, **kw)
+    if command == "call_at":
+        local, name, a, kw = args
+        out = []
+        for j in local:
+            attr = getattr(venv.envs[j], name)
+            out.append(attr(*a, **kw) if callable(attr) else attr)
+        return out
     if command == "get_attr":
         return venv.get_attr(args[0])
     if command == "set_attr":
@@ -354,6 +361,20 @@ class ControlledVectorEnv(VectorEnv):
     def call(self, name: str, *args, **kwargs) -> tuple:
         results = self._request("call", [(name, args, kwargs)] * self.workers)
         return tuple(r for w in range(self.workers) for r in results[w])
+
+    def call_at(self, indices, name: str, *args, **kwargs) -> list:
+        """``call`` on the envs at ``indices`` only, in that order (SB3's ``env_method``)."""
+        indices = [int(i) for i in indices]
+        bad = [i for i in indices if not 0 <= i < self.num_envs]
+        if bad:
+            raise IndexError(f"env indices {bad} out of range: the batch has envs 0..{self.num_envs - 1}")
+        where = {i: int(np.searchsorted(self._offsets, i, side="right")) - 1 for i in indices}
+        local = [[i - self._offsets[w] for i in indices if where[i] == w] for w in range(self.workers)]
+        only = [w for w in range(self.workers) if local[w]]
+        results = self._request("call_at", [(local[w], name, args, kwargs) for w in range(self.workers)],
+                                only=only)
+        taken = {w: iter(results[w]) for w in only}
+        return [next(taken[where[i]]) for i in indices]
 
     def get_attr(self, name: str) -> tuple:
         results = self._request("get_attr", [(name,)] * self.workers)

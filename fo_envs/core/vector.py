@@ -11,10 +11,11 @@ Gymnasium's ``AsyncVectorEnv`` (one process per env) ran at 0.52x one env's step
 about 1 ms of inter-process cost per env step; threads in one process did not pay either, since the
 GIL comes back after every short ``mj_step`` call (0.55x-1.06x of serial on 16 envs).
 
-So the N envs are split into ``workers`` contiguous batches (env i is in batch ``i * workers // N``
-order); each worker process steps its batch with Gymnasium's ``SyncVectorEnv`` of the env class
-itself (no ``gym.make`` checker wrappers: each env refuses ``step`` before ``reset`` itself), and the
-parent sends one message per worker per step. ``workers=1`` runs the one batch in this process.
+So the N envs are split into ``workers`` contiguous batches; batch 0 steps in this process and each
+other batch in a worker process, while the others work. Each batch is Gymnasium's ``SyncVectorEnv``
+of the env class itself (no ``gym.make`` checker wrappers: each env refuses ``step`` before ``reset``
+itself), with its infos built once per batch; the parent sends one message per worker per step, and
+a waiting process polls its pipe for ``SPIN_S`` before it sleeps. ``workers=1`` steps every env here.
 
 Env i is the env ``gym.make`` builds, unwrapped, and is stepped by the same code, so it gives exactly
 the single env's trajectory for its seed (tests/core/test_vector.py). Seeds, ``reset_mask`` and
@@ -64,11 +65,69 @@ def batch_sizes(num_envs: int, workers: int) -> list[int]:
     return [q + (w < r) for w in range(workers)]
 
 
-def _sync_batch(env_class: type, n: int, env_kwargs: dict, autoreset_mode) -> SyncVectorEnv:
-    return SyncVectorEnv([partial(env_class, **env_kwargs)] * n, copy=False, autoreset_mode=autoreset_mode)
+class _Batch(SyncVectorEnv):
+    """One batch: Gymnasium's ``SyncVectorEnv`` of the env class itself, whose ``step`` builds the
+    infos once per batch (``stack_infos``) instead of once per env and key (``_add_info``), which cost
+    about 60 us per env step (a quarter of the 2R arm's step); the result is the same dict of arrays."""
+
+    def __init__(self, env_class: type, n: int, env_kwargs: dict, autoreset_mode):
+        super().__init__([partial(env_class, **env_kwargs)] * n, copy=False, autoreset_mode=autoreset_mode)
+
+    def step(self, actions):
+        mode, n = self.autoreset_mode, self.num_envs
+        obs, infos = [None] * n, [None] * n
+        rewards = np.zeros(n)
+        terminated, truncated = np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
+        for i, env in enumerate(self.envs):
+            if self._autoreset_envs[i]:
+                if mode == AutoresetMode.NEXT_STEP:  # this step resets it: reward 0, not done
+                    obs[i], infos[i] = env.reset()
+                    continue
+                if mode == AutoresetMode.DISABLED:
+                    raise RuntimeError(f"env {i} of the batch has ended its episode: with autoreset_mode "
+                                       "'Disabled', reset it (options={'reset_mask': mask}) before stepping")
+            o, rewards[i], terminated[i], truncated[i], info = env.step(actions[i])
+            if mode == AutoresetMode.SAME_STEP and (terminated[i] or truncated[i]):
+                final = {"final_obs": o, "final_info": info}
+                o, reset_info = env.reset()
+                info = {**final, **reset_info}
+            obs[i], infos[i] = o, info
+        self._autoreset_envs = terminated | truncated
+        self._env_obs = obs  # what a later reset with a reset_mask returns for the envs it leaves
+        return np.stack(obs), rewards, terminated, truncated, stack_infos(infos)
 
 
-def _handle(venv: SyncVectorEnv, command: str, args: tuple):
+def stack_infos(infos: list[dict]) -> dict:
+    """Gymnasium's dict of arrays (``_key`` masks) for one info dict per env: what
+    ``VectorEnv._add_info`` gives env by env, built key by key (the first env with a key sets its
+    array's type: a number's dtype, an array's shape, else objects; ``final_obs`` is objects)."""
+    n = len(infos)
+    out = {}
+    for key in dict.fromkeys(k for info in infos for k in info):
+        where = [j for j, info in enumerate(infos) if key in info]
+        values = [infos[j][key] for j in where]
+        first = values[0]
+        if key != "final_obs" and isinstance(first, dict):
+            present = set(where)
+            array = stack_infos([infos[j][key] if j in present else {} for j in range(n)])
+        else:
+            if key == "final_obs" or not (type(first) in (int, float, bool) or isinstance(first, (np.number,
+                                                                                                 np.ndarray))):
+                array = np.full(n, None, dtype=object)
+                for j, v in zip(where, values, strict=True):  # one by one: a sequence stays one object
+                    array[j] = v
+            else:
+                is_array = isinstance(first, np.ndarray)
+                array = np.zeros((n, *(first.shape if is_array else ())),
+                                 dtype=first.dtype if is_array else type(first))
+                array[where] = values
+        mask = np.zeros(n, dtype=np.bool_)
+        mask[where] = True
+        out[key], out[f"_{key}"] = array, mask
+    return out
+
+
+def _handle(venv: _Batch, command: str, args: tuple):
     """One request to a batch: what it returns is sent back to the parent."""
     if command == "step":
         return venv.step(args[0])
@@ -100,7 +159,7 @@ def _handle(venv: SyncVectorEnv, command: str, args: tuple):
 def _worker(conn, env_class: type, n: int, env_kwargs: dict, autoreset_mode: str) -> None:
     """A worker process: builds its batch, then answers requests until ``close`` (or the pipe ends)."""
     try:
-        venv = _sync_batch(env_class, n, env_kwargs, autoreset_mode)
+        venv = _Batch(env_class, n, env_kwargs, autoreset_mode)
         conn.send((True, None))
     except Exception as exc:  # a bad keyword: the parent raises it
         conn.send((False, _portable(exc)))
@@ -157,7 +216,7 @@ class _LocalBatch:
     """A batch in this process, with the remote batch's send/receive interface."""
 
     def __init__(self, env_class, n, env_kwargs, autoreset_mode):
-        self.venv = _sync_batch(env_class, n, env_kwargs, autoreset_mode)
+        self.venv = _Batch(env_class, n, env_kwargs, autoreset_mode)
         self._result = None
 
     def send(self, command: str, *args) -> None:
@@ -421,17 +480,17 @@ def merge_infos(parts: list[dict], sizes: list[int]) -> dict:
         if isinstance(present, dict):
             out[key] = merge_infos([v if v is not None else {} for v in values], sizes)
             continue
-        dtype = present.dtype
-        filled = [v if v is not None else _missing(dtype, n) for v, n in zip(values, sizes, strict=True)]
-        out[key] = np.concatenate(filled).astype(dtype, copy=False)
+        filled = [v if v is not None else _missing(present, n) for v, n in zip(values, sizes, strict=True)]
+        out[key] = np.concatenate(filled).astype(present.dtype, copy=False)
     return out
 
 
-def _missing(dtype: np.dtype, n: int) -> np.ndarray:
-    """Gymnasium's default for envs without a key (``VectorEnv._init_info_arrays``)."""
-    if np.issubdtype(dtype, np.number) or np.issubdtype(dtype, np.bool_):
-        return np.zeros(n, dtype=dtype)
-    return np.full(n, None, dtype=object)
+def _missing(like: np.ndarray, n: int) -> np.ndarray:
+    """Gymnasium's entries for n envs without a key, in an array like ``like``: zeros (False), or
+    None in an object array."""
+    if like.dtype == object:
+        return np.full(n, None, dtype=object)
+    return np.zeros((n, *like.shape[1:]), dtype=like.dtype)
 
 
 def make_vector_env(entry_point: str, num_envs: int = 1, **kwargs) -> ControlledVectorEnv:

@@ -198,3 +198,23 @@ def test_batch_sizes_and_merge():
     np.testing.assert_array_equal(m["_x"], [True, True, False])
     np.testing.assert_array_equal(m["y"]["z"], [0, 0, 3])
     np.testing.assert_array_equal(m["_y"], [False, False, True])
+
+
+def test_stack_infos_equals_gymnasiums_add_info():
+    from gymnasium.vector import VectorEnv
+
+    from fo_envs.core.vector import stack_infos
+
+    infos = [
+        {"t": 0.1, "n": 3, "ok": True, "v": np.arange(3.0), "tag": "a", "pair": (1, 2),
+         "nested": {"x": 1.5, "deep": {"y": np.int64(4)}}},
+        {},
+        {"t": 2, "tag": "c", "nested": {"z": False}, "final_obs": np.ones(2), "only_here": None},
+        {"v": np.zeros(3), "pair": (5, 6), "ok": False},
+    ]
+    probe = VectorEnv()
+    probe.num_envs = len(infos)
+    expected: dict = {}
+    for i, info in enumerate(infos):
+        expected = probe._add_info(expected, info, i)
+    _assert_infos_equal(stack_infos(infos), expected)

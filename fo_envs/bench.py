@@ -12,9 +12,11 @@ the other in one process, and prints a table; with ``--json``, one JSON object p
 its ``env`` id and ``substeps``) on stdout, the table on stderr. Progress goes to stderr.
 
 ``measure_vector(env_id, num_envs, steps)`` (``fo-envs bench --vector N``, with or without ``--all``)
-times the native vector env (``gym.make_vec(id, num_envs=N)``, fo_envs.core.vector) over ``steps`` env
-steps in all (``steps // N`` batch steps, autoreset included) against one ``gym.make`` env over the same
-``steps``, in the same run: ``speedup = vector_env_steps_per_s / env_steps_per_s``. A run with
+times the native vector env (``gym.make_vec(id, num_envs=N)``, fo_envs.core.vector) over ``steps``
+batch steps (each of its N envs runs ``steps`` steps, autoreset included, as the one env does: an env
+that caches per episode, e.g. the ankle's plans, is compared at the same point of its episodes)
+against one ``gym.make`` env over ``steps`` steps, in the same run:
+``speedup = vector_env_steps_per_s / env_steps_per_s``. A run with
 ``workers=1`` (the whole batch in this process) separates what the worker processes give from what
 stepping the batch without ``gym.make``'s wrappers gives.
 """
@@ -75,13 +77,13 @@ def measure_vector(env_id: str = DEFAULT_ENV, num_envs: int = 16, steps: int = 3
         single_rate = steps / _time_env(env, steps)
     finally:
         env.close()
-    batch_steps = max(1, steps // num_envs)
+    batch_steps = steps
     rates = {}
     for key, workers in (("vector", None), ("one_worker", 1)):
         venv = gym.make_vec(env_id, num_envs=num_envs, action_mode="residual", workers=workers)
         try:
             venv.reset(seed=0)
-            _time_vector(venv, max(2, min(batch_steps // 10, 20)))
+            _time_vector(venv, max(10, min(steps // 10, 200)))  # the one env's warm-up
             venv.reset(seed=0)
             rates[key] = num_envs * batch_steps / _time_vector(venv, batch_steps)
             rates[key + "_workers"] = venv.unwrapped.workers
@@ -115,7 +117,7 @@ def run_vector(num_envs: int, steps: int = 3000, as_json: bool = False, env_ids=
 
 def format_vector_table(rows: list[dict], steps: int) -> str:
     """The Markdown table of ``run_vector``'s rows."""
-    lines = [f"native vector env (gym.make_vec) against one gym.make env, {steps} env steps each "
+    lines = [f"native vector env (gym.make_vec) against one gym.make env, {steps} steps of every env "
              "(residual, zero action), one run:", "",
              "| env | N | one env steps/s | vector env steps/s | speedup | in one process: steps/s "
              "| speedup |", "|---|---|---|---|---|---|---|"]

@@ -8,8 +8,10 @@ Why batches. Each env spends most of a step in Python (its controller, reward an
 a process per core is what runs N envs faster, and the cost of a process hop must be paid once per
 batch, not once per env. Measured on this project's 2-core machine (docs/benchmark.md, "Vector envs"):
 Gymnasium's ``AsyncVectorEnv`` (one process per env) ran at 0.52x one env's steps/s on the SCARA,
-about 1 ms of inter-process cost per env step; threads in one process did not pay either, since the
-GIL comes back after every short ``mj_step`` call (0.55x-1.06x of serial on 16 envs).
+about 1 ms of inter-process cost per env step. Threads in one process did not pay either: MuJoCo
+releases the GIL inside ``mj_step``, but a control period's physics is a short call (0.1-0.3 ms), and
+handing the GIL back and forth ate the overlap (16 envs' bare physics on 2 threads: 0.96-1.06x of
+one thread; whole env steps on 2 threads: 0.55x on the cable robot, 1.38x on the inertial axis).
 
 So the N envs are split into ``workers`` contiguous batches; batch 0 steps in this process and each
 other batch in a worker process, while the others work. Each batch is Gymnasium's ``SyncVectorEnv``

@@ -242,7 +242,6 @@ class ControlledEnv(gym.Env, EzPickle):
         self.command_scale = self._per_actuator(setup.command_scale, m)
         limit = setup.command_limit
         self.command_limit = None if limit is None else self._per_actuator(limit, m)
-        self._neg_command_limit = None if limit is None else -self.command_limit
         self.obs_names = tuple(f.name for f in cls.obs_fields)
         self._obs_scale = np.array([setup.obs_scales[f.scale] for f in cls.obs_fields])
         # the values in obs_fields order, as one tuple (itemgetter of one name gives a bare value)
@@ -332,17 +331,22 @@ class ControlledEnv(gym.Env, EzPickle):
                 f"action must have shape {self.action_space.shape} "
                 f"({', '.join(self.command_names)}), got shape {a.shape}"
             )
-        if not all(map(math.isfinite, a.tolist())):
-            raise ValueError(f"action must be finite (no NaN or inf), got {a.tolist()}")
-        # np.clip's result exactly (max, then min, NaN kept), without its Python-level wrapper
-        a = np.minimum(np.maximum(a, -1.0), 1.0)  # documented: out-of-range actions are clipped
+        a = a.tolist()
+        if not all(map(math.isfinite, a)):
+            raise ValueError(f"action must be finite (no NaN or inf), got {a}")
+        # Per entry in Python floats, for speed (an action has a handful of entries, and each numpy
+        # call on them costs more than the arithmetic): the same IEEE operations in the same order as
+        # the array form, so the same bits. ``min(max(x, lo), hi)`` is np.minimum(np.maximum(x, lo), hi)
+        # (x first: a NaN is kept); out-of-range actions are clipped (documented).
+        a = [min(max(x, -1.0), 1.0) for x in a]
         if self.action_mode == "residual":
-            u = self.classical_command + self.residual_scale * a
+            u = [c + s * x for c, s, x in
+                 zip(self.classical_command.tolist(), self.residual_scale.tolist(), a, strict=True)]
         else:
-            u = self.command_scale * a
+            u = [s * x for s, x in zip(self.command_scale.tolist(), a, strict=True)]
         if self.command_limit is not None:
-            u = np.minimum(np.maximum(u, self._neg_command_limit), self.command_limit)
-        return u
+            u = [min(max(x, -lim), lim) for x, lim in zip(u, self.command_limit.tolist(), strict=True)]
+        return np.array(u)
 
     def step(self, action):
         self._require_reset()
@@ -364,9 +368,10 @@ class ControlledEnv(gym.Env, EzPickle):
             obs = self._observation()
             reward = sum(terms.values())
             # a sum is finite only if every entry is (NaN and inf propagate; the float32 observation
-            # summed in float64 cannot overflow); a non-finite one may be an overflow: then decide exactly
-            if not (math.isfinite(reward) and math.isfinite(np.add.reduce(obs, dtype=np.float64))
-                    and math.isfinite(np.add.reduce(self.classical_command, axis=None))):
+            # summed in float64 cannot overflow); a non-finite one may be an overflow: then decide exactly.
+            # Python's sum of the values as floats: cheaper than a numpy reduction on a short array
+            if not (math.isfinite(reward) and math.isfinite(sum(obs.tolist()))
+                    and math.isfinite(sum(self.classical_command.tolist()))):
                 cause = self._nonfinite_problem(obs, terms, self.classical_command)
         info: dict[str, Any] = {"time": self.time, "diverged": cause is not None}
         if cause is not None:
@@ -457,8 +462,8 @@ class ControlledEnv(gym.Env, EzPickle):
         or inf in it, and one below ``_SQUARES_WITHIN_MAXVAL`` no entry beyond MJ_MAXVAL. False
         when unsure (a huge but finite state, or something wrong): then ``_state_problem`` decides.
         Squares overflow only beyond 1e154, where MuJoCo has already flagged the state, or an input is
-        beyond MJ_MAXVAL (numpy's overflow warning then comes with the divergence)."""
-        dot = np.dot
+        beyond MJ_MAXVAL (then a divergence anyway)."""
+        dot = mujoco.mju_dot  # MuJoCo's own dot product: a cheaper call than np.dot on short vectors
         q, v = self._state_views
         if not math.isfinite(dot(q, q) + dot(v, v)):
             return False

@@ -337,15 +337,14 @@ class ControlledEnv(gym.Env, EzPickle):
         # Per entry in Python floats, for speed (an action has a handful of entries, and each numpy
         # call on them costs more than the arithmetic): the same IEEE operations in the same order as
         # the array form, so the same bits. ``min(max(x, lo), hi)`` is np.minimum(np.maximum(x, lo), hi)
-        # (x first: a NaN is kept); out-of-range actions are clipped (documented).
-        a = [min(max(x, -1.0), 1.0) for x in a]
+        # (x first: a NaN is kept). The action is clipped to [-1, 1] (documented), then scaled.
         if self.action_mode == "residual":
-            u = [c + s * x for c, s, x in
+            u = [c + s * min(max(x, -1.0), 1.0) for c, s, x in
                  zip(self.classical_command.tolist(), self.residual_scale.tolist(), a, strict=True)]
         else:
-            u = [s * x for s, x in zip(self.command_scale.tolist(), a, strict=True)]
-        if self.command_limit is not None:
-            u = [min(max(x, -lim), lim) for x, lim in zip(u, self.command_limit.tolist(), strict=True)]
+            u = [s * min(max(x, -1.0), 1.0) for s, x in zip(self.command_scale.tolist(), a, strict=True)]
+        if self.command_limit is not None:  # u has m entries (the zip above is strict), as the limit
+            u = [min(max(x, -lim), lim) for x, lim in zip(u, self.command_limit.tolist(), strict=False)]
         return np.array(u)
 
     def step(self, action):
@@ -458,15 +457,18 @@ class ControlledEnv(gym.Env, EzPickle):
     _DATA_VIEWS = ("_warning_number", "_state_views", "_input_views")
 
     def _state_fine(self) -> bool:
-        """True only if ``_state_problem()`` would find nothing: a finite sum of squares has no NaN
-        or inf in it, and one below ``_SQUARES_WITHIN_MAXVAL`` no entry beyond MJ_MAXVAL. False
-        when unsure (a huge but finite state, or something wrong): then ``_state_problem`` decides.
-        Squares overflow only beyond 1e154, where MuJoCo has already flagged the state, or an input is
-        beyond MJ_MAXVAL (then a divergence anyway)."""
-        dot = mujoco.mju_dot  # MuJoCo's own dot product: a cheaper call than np.dot on short vectors
+        """True only if ``_state_problem()`` would find nothing: a finite sum (of the state) or sum of
+        squares (of the inputs) has no NaN or inf in it, and a sum of squares below
+        ``_SQUARES_WITHIN_MAXVAL`` no entry beyond MJ_MAXVAL. False when unsure (a huge but finite
+        state, or something wrong): then ``_state_problem`` decides. A sum overflows only beyond 1e300
+        and squares beyond 1e154, where MuJoCo has already flagged the state, or an input is beyond
+        MJ_MAXVAL (then a divergence anyway)."""
         q, v = self._state_views
-        if not math.isfinite(dot(q, q) + dot(v, v)):
+        # Python's sum of the short qpos/qvel lists, and MuJoCo's own dot product for the inputs
+        # (xfrc_applied is 6 per body): each cheaper than a call to np.dot on these sizes
+        if not math.isfinite(sum(q.tolist()) + sum(v.tolist())):
             return False
+        dot = mujoco.mju_dot
         c, f, x = self._input_views
         return dot(c, c) + dot(f, f) + dot(x, x) <= self._SQUARES_WITHIN_MAXVAL
 

@@ -451,10 +451,11 @@ class ControlledEnv(gym.Env, EzPickle):
         new array object): live views of MuJoCo's memory, valid while ``mj_data`` is."""
         d = self.mj_data
         self._warning_number = d.warning.number
+        self._ctrl = d.ctrl  # written by ``_advance_physics`` every step
         self._state_views = (d.qpos, d.qvel)
-        self._input_views = (d.ctrl, d.qfrc_applied, d.xfrc_applied.ravel())
+        self._input_views = (self._ctrl, d.qfrc_applied, d.xfrc_applied.ravel())
 
-    _DATA_VIEWS = ("_warning_number", "_state_views", "_input_views")
+    _DATA_VIEWS = ("_warning_number", "_ctrl", "_state_views", "_input_views")
 
     def _state_fine(self) -> bool:
         """True only if ``_state_problem()`` would find nothing: a finite sum (of the state) or sum of
@@ -587,7 +588,7 @@ class ControlledEnv(gym.Env, EzPickle):
         """Hold ``u`` on MuJoCo's actuators over one control period starting at ``t0``, with
         the metrics samples. A scenario whose own force law must be evaluated at every physics
         step (e.g. cables) overrides this and calls ``_scenario_record`` itself."""
-        self.mj_data.ctrl[:] = u
+        self._ctrl[:] = u  # mj_data.ctrl, through the view bound once (see _bind_data_views)
         if self.metrics_every_substep:  # slower: one metrics sample per physics step
             for i in range(self.n_substeps):
                 self._scenario_record(u, t0 + i * self.physics_dt)

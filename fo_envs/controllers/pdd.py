@@ -36,6 +36,9 @@ from fo_envs.core.fractional import FractionalDerivative, gl_weight_sum
 HALF_DERIVATIVE_ORDER = 6
 
 PDD_CONTROLLERS = ("pd", "pdd")
+#: ``PDDController.command`` works per channel in Python floats up to this many channels (an env's
+#: axes), on arrays beyond (the batched closed-form loop): the same bits either way
+_SCALAR_CHANNELS = 8
 
 #: default overshoot tolerance of the no-overshoot criterion, as a fraction of the step. A
 #: tolerance is needed: exactly zero overshoot is never reached without saturation and
@@ -96,6 +99,13 @@ class PDDController:
         self.dt = float(dt)
         self.channels = shape[0]
         self._half = FractionalDerivative(0.5, n, dt, channels=self.channels)
+        # the gains and the limit as floats, for ``command``'s per-channel arithmetic (the arrays are
+        # read-only so that the two cannot differ)
+        for v in (self.kp, self.kd, self.khd, self.tau_max):
+            if v is not None:
+                v.flags.writeable = False
+        self._kp, self._kd, self._khd = self.kp.tolist(), self.kd.tolist(), self.khd.tolist()
+        self._tau_max = None if self.tau_max is None else self.tau_max.tolist()
         self.reset()
 
     @classmethod
@@ -111,7 +121,7 @@ class PDDController:
         e0 = np.zeros(self.channels) if e0 is None else np.broadcast_to(
             np.asarray(e0, dtype=float), (self.channels,)).copy()
         self._half.reset(e0)
-        self._e_prev = e0.copy()
+        self._e_prev = e0.tolist()  # the previous sample, as floats (``command``)
         self.last_derivative = np.zeros(self.channels)  # D^1 e at the latest sample
         self.last_half_derivative = np.zeros(self.channels)  # D^1/2 e at the latest sample
         self.last_unsaturated = np.zeros(self.channels)  # u_k before saturation
@@ -119,12 +129,43 @@ class PDDController:
     def command(self, e) -> np.ndarray:
         """Torque for the error sample ``e`` (shape ``(channels,)``), saturated at tau_max."""
         e = np.asarray(e, dtype=float)
-        self.last_derivative = (e - self._e_prev) / self.dt
-        self._e_prev = e.copy()
-        self.last_half_derivative = self._half.update(e)
-        u = self.kp * e + self.kd * self.last_derivative + self.khd * self.last_half_derivative
+        if e.shape != (self.channels,):  # e.g. one error for every channel
+            e = np.broadcast_to(e, (self.channels,))
+        # D^1/2 e stays the filter's BLAS dot product (its rounding is the filter's own)
+        self.last_half_derivative = half = self._half.update(e)
+        # The rest per channel in Python floats, for speed (an env has 1-4 channels, and each numpy
+        # call on them costs more than the arithmetic): the same IEEE operations in the same order as
+        # the array forms, so the same bits (tests/envs/test_pdd_speed_invariants.py):
+        #   D^1 e = (e - e_prev) / T,  u = Kp e + Kd D^1 e + Khd D^1/2 e  (left to right),
+        #   sat(u) = np.clip(u, -tau_max, tau_max) (``clip``).
+        # The closed-form loop (``step_response``) runs a batch of up to ~100 channels: numpy there.
+        if self.channels > _SCALAR_CHANNELS:
+            return self._command_batch(e, half)
+        e_now, dt = e.tolist(), self.dt
+        d = [(x - p) / dt for x, p in zip(e_now, self._e_prev, strict=True)]
+        self._e_prev = e_now
+        u = [kp * x + kd * dx + khd * hx for kp, kd, khd, x, dx, hx
+             in zip(self._kp, self._kd, self._khd, e_now, d, half.tolist(), strict=True)]
+        self.last_derivative = np.array(d)
+        self.last_unsaturated = np.array(u)
+        if self._tau_max is None:
+            return self.last_unsaturated
+        return np.array([clip(x, t) for x, t in zip(u, self._tau_max, strict=True)])
+
+    def _command_batch(self, e: np.ndarray, half: np.ndarray) -> np.ndarray:
+        """``command``'s arithmetic on arrays (many channels)."""
+        self.last_derivative = (e - np.array(self._e_prev)) / self.dt
+        self._e_prev = e.tolist()
+        u = self.kp * e + self.kd * self.last_derivative + self.khd * half
         self.last_unsaturated = u
         return u if self.tau_max is None else np.clip(u, -self.tau_max, self.tau_max)
+
+
+def clip(x: float, limit: float) -> float:
+    """``np.clip(x, -limit, limit)`` of one float (limit > 0), bit for bit: NaN stays NaN (neither
+    comparison holds), and x is returned itself when inside, as np.clip does. Cheaper than
+    ``min(max(x, -limit), limit)`` (two builtin calls)."""
+    return -limit if x < -limit else limit if x > limit else x
 
 
 # ---- the closed-form discrete loop on 1/(J s^2) ------------------------------------------

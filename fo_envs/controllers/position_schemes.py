@@ -19,14 +19,23 @@ passes errors, the Jacobian and G from its model.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from fo_envs.controllers.pdd import HALF_DERIVATIVE_ORDER, PDDController, PDDGains
+from fo_envs.controllers.pdd import HALF_DERIVATIVE_ORDER, PDDController, PDDGains, clip
 from fo_envs.core.validation import check_choice
 
 SCHEMES = ("joint", "inverse_jacobian", "transpose_jacobian")
+
+try:  # np.linalg.solve's own gufunc (see ``_solve``); a numpy without it uses np.linalg.solve
+    from numpy.linalg._umath_linalg import solve1 as _solve1
+except ImportError:  # pragma: no cover
+    _solve1 = None
+#: G when the caller gives none (read-only: shared by every controller)
+_ZERO4 = np.zeros(4)
+_ZERO4.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -76,6 +85,8 @@ class RrprPositionController:
         # the joint schemes saturate inside the PDD (Figure 1); the transpose scheme after J^T
         inner = None if scheme == "transpose_jacobian" else self.tau_max
         self.pdd = PDDController(kp, kd, khd, dt=dt, tau_max=inner, channels=4, n=n)
+        self.tau_max.flags.writeable = False  # ``command`` clips at its floats:
+        self._tau_max = self.tau_max.tolist()
         self.dt = float(dt)
         self.last_error = np.zeros(4)  # the PDD's input at the latest sample
         self.last_unsaturated = np.zeros(4)  # joint command before saturation (without G)
@@ -97,7 +108,6 @@ class RrprPositionController:
                 tau_gravity=None) -> np.ndarray:
         """Joint torques/forces. ``joint``: needs ``joint_error`` = q_d - q; the Jacobian
         schemes need ``cartesian_error`` = x_d - x(q) and ``jacobian`` = J(q)."""
-        g = np.zeros(4) if tau_gravity is None else np.asarray(tau_gravity, dtype=float)
         if self.scheme == "joint":
             if joint_error is None:
                 raise ValueError("scheme 'joint' needs joint_error = q_d - q")
@@ -107,13 +117,26 @@ class RrprPositionController:
                 raise ValueError(f"scheme {self.scheme!r} needs cartesian_error and jacobian")
             e_x = np.asarray(cartesian_error, dtype=float)
             jac = np.asarray(jacobian, dtype=float)
-            e = np.linalg.solve(jac, e_x) if self.scheme == "inverse_jacobian" else e_x
+            e = _solve(jac, e_x) if self.scheme == "inverse_jacobian" else e_x
         self.last_error = e
         u = self.pdd.command(e)
         if self.scheme == "transpose_jacobian":
             u = jac.T @ u
             self.last_unsaturated = u
-            u = np.clip(u, -self.tau_max, self.tau_max)
+            # np.clip(u, -tau_max, tau_max) per entry in floats, for speed (same bits: pdd.clip)
+            u = np.array([clip(x, t) for x, t in zip(u.tolist(), self._tau_max, strict=True)])
         else:
             self.last_unsaturated = self.pdd.last_unsaturated
-        return u + g
+        return u + (_ZERO4 if tau_gravity is None else np.asarray(tau_gravity, dtype=float))
+
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(a, b)`` for one matrix and one vector, without its Python wrapper: the
+    same LAPACK gufunc (``_umath_linalg.solve1``, dgesv), so the same bits, at about a quarter of
+    the cost (tests/envs/test_pdd_speed_invariants.py). A singular or non-finite case goes back
+    to ``np.linalg.solve``, which raises ``LinAlgError`` as before."""
+    if _solve1 is None:
+        return np.linalg.solve(a, b)
+    with np.errstate(invalid="ignore"):  # the flag a singular matrix raises; decided below
+        x = _solve1(a, b, signature="dd->d")
+    return x if all(map(math.isfinite, x.tolist())) else np.linalg.solve(a, b)

@@ -260,7 +260,9 @@ class InertialAxisEnv(ControlledEnv):
         """``overshoot``: past the target by more than OVERSHOOT_LIMIT (2 %) of the step (the
         paper tunes for none); ``tracking_limit``: |e| > max_tracking_error (the episode ends)."""
         e = self._tracking_error()
-        return {"overshoot": float(-e * np.sign(self.theta_r) > OVERSHOOT_LIMIT * abs(self.theta_r)),
+        # np.sign(theta_r) as a float (theta_r is never 0 or NaN: checked), for speed; the same bits
+        sign = 1.0 if self.theta_r > 0 else -1.0
+        return {"overshoot": float(-e * sign > OVERSHOOT_LIMIT * abs(self.theta_r)),
                 "tracking_limit": float(abs(e) > self.max_tracking_error)}
 
     def _scenario_info(self) -> dict:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -58,6 +59,7 @@ class RrprSample(NamedTuple):
     measured_error: np.ndarray  #: ``measured_error()``: x_d - x(q), q as measured
     error: np.ndarray  #: ``tracking_error(t)``: the true x_d - x of point E (m)
     error_norm: float  #: |error| (m)
+    error_sq: float  #: |error|^2 (m^2), ``error @ error``
 
 
 def _per_axis(prefix: str, unit_suffix: str, scale: str, meaning: str) -> tuple[ObsField, ...]:
@@ -255,6 +257,7 @@ class ScaraIsoPathEnv(ControlledEnv):
                                     else np.zeros(4))
         self.actuator_limit = self.tau_max + np.abs(self.arm.gravity())
         self.saturation_weight, self.max_tracking_error = kw.saturation_weight, kw.max_tracking_error
+        self._bind_float_constants()
         #: q (rad, m on the quill) as the controller measured it at the latest sample (with the noise)
         self.measured_joint_positions = self.q_start.copy()
         #: the latest sample (None before the first reset)
@@ -269,6 +272,16 @@ class ScaraIsoPathEnv(ControlledEnv):
             obs_scales={"0.01": _E_SCALE, "0.1": _DE_SCALE, "1": 1.0, "speed": self.path.speed,
                         **{f"command_scale[{i}]": float(s) for i, s in enumerate(per_actuator)}},
         )
+
+    def _bind_float_constants(self) -> None:
+        """Floats of the per-actuator constants, for the per-step hooks' arithmetic (built once; the
+        arrays are made read-only so that the two cannot drift apart). The limit is
+        ``_pdd_saturated``'s."""
+        for v in (self.compensation_torque, self.tau_max, self.q_start):
+            v.flags.writeable = False
+        self._compensation, self._tau_max = self.compensation_torque.tolist(), self.tau_max.tolist()
+        self._saturation_limit = (self.tau_max * (1.0 - 1e-9)).tolist()
+        self._q_start = self.q_start.tolist()
 
     # ---- reference --------------------------------------------------------------
     #: (path, t, path(t)): the latest value of ``_path_at``
@@ -285,7 +298,8 @@ class ScaraIsoPathEnv(ControlledEnv):
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """x_d(t) = [x, y, z, theta] and its velocity."""
         pos, vel = self._path_at(t)
-        return np.array([*pos, self.theta_d]), np.array([*vel, 0.0])
+        # from lists of floats: cheaper than unpacking the arrays into numpy scalars (same values)
+        return np.array([*pos.tolist(), self.theta_d]), np.array([*vel.tolist(), 0.0])
 
     def tracking_error(self, t: float) -> np.ndarray:
         """True translational error x_d(t) - x of point E (m), from MuJoCo's site."""
@@ -329,23 +343,27 @@ class ScaraIsoPathEnv(ControlledEnv):
         self.measured_joint_positions = q
         t = self.time
         x_d, v_d = self.reference(t)
-        measured_error = x_d - self.arm.forward_kinematics(q)  # measured_error()
+        x_q, jac = self.arm.kinematics(q)  # forward_kinematics(q), jacobian(q): one set of sines
+        measured_error = x_d - x_q  # measured_error()
         error = self._path_at(t)[0] - self.arm.end_effector_position()  # tracking_error(t)
+        # |error| as np.linalg.norm computes it, sqrt(error.dot(error)) (the same bits; its wrapper
+        # costs more than the arithmetic), and the square kept for the reward
+        sq = float(error.dot(error))
         self.sample = RrprSample(t=t, x_d=x_d, v_d=v_d, measured_error=measured_error, error=error,
-                                 error_norm=float(np.linalg.norm(error)))
+                                 error_norm=math.sqrt(sq), error_sq=sq)
         g = self.compensation_torque
         if self.scheme == "joint":
             e_q = self.arm.inverse_kinematics(x_d, self.elbow) - q
             return self.controller.command(joint_error=e_q, tau_gravity=g)
-        return self.controller.command(cartesian_error=measured_error, jacobian=self.arm.jacobian(q),
-                                       tau_gravity=g)
+        return self.controller.command(cartesian_error=measured_error, jacobian=jac, tau_gravity=g)
 
     def _scenario_obs_values(self) -> dict[str, float]:
         c, s = self.controller, self.sample
-        vectors = (c.last_error, c.last_derivative, c.last_half_derivative,
-                   self.measured_joint_positions - self.q_start, self.arm.joint_velocities(),
-                   self.classical_command, s.measured_error, s.v_d[:3])
-        values = dict(zip(_OBS_VECTOR_NAMES, [v for vec in vectors for v in vec.tolist()], strict=True))
+        q_rel = [q - q0 for q, q0 in zip(self.measured_joint_positions.tolist(), self._q_start, strict=True)]
+        values = dict(zip(_OBS_VECTOR_NAMES, [
+            *c.last_error.tolist(), *c.last_derivative.tolist(), *c.last_half_derivative.tolist(), *q_rel,
+            *self.arm.joint_velocities().tolist(), *self.classical_command.tolist(),
+            *s.measured_error.tolist(), *s.v_d.tolist()[:3]], strict=True))
         values["phase"] = self.time / self.path.duration
         return values
 
@@ -358,13 +376,17 @@ class ScaraIsoPathEnv(ControlledEnv):
         self.metrics.add(t, self.tracking_error(t) if s is None else s.error, command)
 
     def _scenario_reward_terms(self, command: np.ndarray) -> dict[str, float]:
-        e = self.sample.error
         dt = self.control_dt
+        # Per actuator in Python floats, for speed: the numpy forms' IEEE operations in their order, so
+        # the same bits (tests/envs/test_pdd_speed_invariants.py): np.sum of four squares adds them left
+        # to right (as ``sum``), x ** 2 is x * x; the count is ``_pdd_saturated(command).sum()``.
+        rel = [c - g for c, g in zip(command.tolist(), self._compensation, strict=True)]
+        effort = sum([x * x for x in [r / t for r, t in zip(rel, self._tau_max, strict=True)]])
+        saturated = sum([abs(r) >= lim for r, lim in zip(rel, self._saturation_limit, strict=True)])
         terms = {
-            "tracking": -float(e @ e) / _E_SCALE**2 * dt,
-            "effort": -self.effort_weight
-            * float(np.sum(((command - self.compensation_torque) / self.tau_max) ** 2)) * dt,
-            "saturation": -self.saturation_weight * float(self._pdd_saturated(command).sum()) * dt,
+            "tracking": -self.sample.error_sq / _E_SCALE**2 * dt,
+            "effort": -self.effort_weight * effort * dt,
+            "saturation": -self.saturation_weight * float(saturated) * dt,
         }
         if self.sample.error_norm > self.max_tracking_error:
             terms["safety"] = -100.0

@@ -70,6 +70,10 @@ class RrprScara:
         jid = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINTS]
         self._qadr = np.array([self.model.jnt_qposadr[j] for j in jid])
         self._vadr = np.array([self.model.jnt_dofadr[j] for j in jid])
+        # the joints' entries of qpos / qvel as a slice when consecutive (they are in rrpr.xml): a
+        # sliced copy is cheaper than a fancy-indexed one, and holds the same values
+        self._qsel, self._vsel = (slice(int(a[0]), int(a[0]) + 4) if np.array_equal(a, a[0] + np.arange(4))
+                                  else a for a in (self._qadr, self._vadr))
         self._site_e = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "E")
         self._link4 = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "link4")
         # link 4 as Table II has it, to restore exactly when the payload is removed
@@ -127,6 +131,25 @@ class RrprScara:
             [1.0, 1.0, 0.0, 1.0],
         ])
 
+    def kinematics(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """(``forward_kinematics(q)``, ``jacobian(q)``) bit for bit, from one evaluation of the four
+        sines and cosines both use (numpy's, as theirs), the rest in Python floats in the same order
+        (the same IEEE operations as numpy's scalars): for speed, the controller needs both at each
+        sample (tests/envs/test_pdd_speed_invariants.py)."""
+        p = self.params
+        q1, q2, q3, q4 = q
+        q12 = q1 + q2
+        s1, c1, s12, c12 = (float(v) for v in (np.sin(q1), np.cos(q1), np.sin(q12), np.cos(q12)))
+        q1, q2, q3, q4, q12 = float(q1), float(q2), float(q3), float(q4), float(q12)
+        x = np.array([p.l1 * c1 + p.l2 * c12, p.l1 * s1 + p.l2 * s12, p.l0 - p.l3 - q3, q12 + q4])
+        jac = np.array([
+            [-p.l1 * s1 - p.l2 * s12, -p.l2 * s12, 0.0, 0.0],
+            [p.l1 * c1 + p.l2 * c12, p.l2 * c12, 0.0, 0.0],
+            [0.0, 0.0, -1.0, 0.0],
+            [1.0, 1.0, 0.0, 1.0],
+        ])
+        return x, jac
+
     def jacobian_determinant(self, q) -> float:
         """det J = l1 l2 sin q2 (singular with the arm stretched or folded)."""
         p = self.params
@@ -172,10 +195,10 @@ class RrprScara:
 
     # ---- MuJoCo accessors -----------------------------------------------------------
     def joint_positions(self) -> np.ndarray:
-        return self.data.qpos[self._qadr].copy()
+        return self.data.qpos[self._qsel].copy()
 
     def joint_velocities(self) -> np.ndarray:
-        return self.data.qvel[self._vadr].copy()
+        return self.data.qvel[self._vsel].copy()
 
     def set_joint_state(self, q, qdot=(0.0, 0.0, 0.0, 0.0)) -> None:
         self.data.qpos[self._qadr] = np.asarray(q, dtype=float)

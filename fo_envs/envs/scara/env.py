@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from operator import truediv
+
 import numpy as np
 
 from fo_envs.controllers.cartesian import ERROR_DERIVATIVES, CartesianImpedanceController
@@ -268,7 +270,10 @@ class ScaraTrackingEnv(ControlledEnv):
         self.measured_angles = THETA_REF.copy()
         self.measured_error = np.zeros(4)
         self.measured_error_rate = np.zeros(4)
+        self.measured_velocities = np.zeros(4)  # the joint velocities at that sample (rad/s, true)
         self._ref_cache = (None, None, None)  # (set point, t, its value): see _reference
+        self._error_cache = (None, None, None, None)  # (set point, key, its value): see _true_error
+        self._effort_scale_list = self.effort_scale.tolist()
         command_scale = np.broadcast_to(np.asarray(kw.command_scale, dtype=float), (4,))
         return ScenarioSetup(
             model=self.arm.model, data=self.arm.data,
@@ -345,26 +350,28 @@ class ScaraTrackingEnv(ControlledEnv):
     def _scenario_classical_command(self) -> np.ndarray:
         theta = self._sensed_joint_angles()
         x_d, v_d, _ = self._reference(self.time)
-        jac = self.arm.jacobian(theta)
-        self.measured_angles = theta
-        self.measured_error = x_d - self.arm.forward_kinematics(theta)
-        self.measured_error_rate = v_d - jac @ self.arm.joint_velocities()
-        return self.controller.command(self.measured_error, self.measured_error_rate, jac,
-                                       self.arm.gravity_compensation(theta))
+        x, jac, tau_g = self.arm.controller_model(theta)  # one evaluation of the sines and cosines
+        theta_dot = self.arm.joint_velocities()
+        self.measured_angles, self.measured_velocities = theta, theta_dot
+        self.measured_error = x_d - x
+        self.measured_error_rate = v_d - jac @ theta_dot
+        return self.controller.command(self.measured_error, self.measured_error_rate, jac, tau_g)
+
+    #: the keys of _scenario_obs_values, in the order it lists the values
+    _OBS_KEYS = (*(f"{q}_{c}" for q in ("e", "de", "hde") for c in ("x", "y", "z", "theta")),
+                 *(f"{q}_{i}" for q in ("theta", "dtheta", "tau_c") for i in range(1, 5)),
+                 *(f"{q}_{c}" for q in ("v_ref", "a_ref") for c in "xyz"), "phase")
 
     def _scenario_obs_values(self) -> dict[str, float]:
+        # the values as Python floats, listed in _OBS_KEYS' order (for speed: no per-entry numpy scalars
+        # or f-strings; the same numbers); the velocities are the ones measured at this sample
         _, v_d, a_d = self._reference(self.time)
-        values = zip(("e", "de", "hde"), (self.measured_error, self.measured_error_rate,
-                                          self.controller.last_half_derivative), strict=True)
-        out = {f"{q}_{c}": v[i] for q, v in values for i, c in enumerate(("x", "y", "z", "theta"))}
-        theta, theta_dot = self.measured_angles - THETA_REF, self.arm.joint_velocities()
-        for i in range(4):
-            out.update({f"theta_{i + 1}": theta[i], f"dtheta_{i + 1}": theta_dot[i],
-                        f"tau_c_{i + 1}": self.classical_command[i]})
-        for i, c in enumerate("xyz"):
-            out.update({f"v_ref_{c}": v_d[i], f"a_ref_{c}": a_d[i]})
-        out["phase"] = self.time / self.setpoint.duration
-        return out
+        values = (*self.measured_error.tolist(), *self.measured_error_rate.tolist(),
+                  *self.controller.last_half_derivative.tolist(),
+                  *(self.measured_angles - THETA_REF).tolist(), *self.measured_velocities.tolist(),
+                  *self.classical_command.tolist(), *v_d[:3].tolist(), *a_d[:3].tolist(),
+                  self.time / self.setpoint.duration)
+        return dict(zip(self._OBS_KEYS, values, strict=True))
 
     def _reference(self, t: float):
         """Set point (x, xdot, xddot) at ``t``, evaluated once per instant and set point (a cache of
@@ -382,18 +389,32 @@ class ScaraTrackingEnv(ControlledEnv):
     def _scenario_record(self, command: np.ndarray, t: float) -> None:
         self.metrics.add(t, self.tracking_error(t), command)
 
+    def _true_error(self) -> tuple[np.ndarray, bool]:
+        """(``tracking_error(self.time)``, whether it exceeds ``max_tracking_error`` on an axis): a cache
+        keyed on all they depend on (the set point, the time, MuJoCo's end-effector position and the
+        limit), as the reward, the termination and the cost each ask at the same instant."""
+        setpoint, key, e, over = self._error_cache
+        key_now = (self.time, self.arm.end_effector_position().tolist(), self.max_tracking_error)
+        if setpoint is not self.setpoint or key != key_now:
+            e = self.tracking_error(self.time)
+            over = bool(np.abs(e).max() > self.max_tracking_error)
+            self._error_cache = (self.setpoint, key_now, e, over)
+        return e, over
+
     def _over_error_limit(self) -> bool:
         """Whether the true error now exceeds ``max_tracking_error`` on an axis (safety, end, cost)."""
-        return bool(np.abs(self.tracking_error(self.time)).max() > self.max_tracking_error)
+        return self._true_error()[1]
 
     def _scenario_reward_terms(self, command: np.ndarray) -> dict[str, float]:
-        e = self.tracking_error(self.time)
+        e, over = self._true_error()
+        # sum_i (tau_i / effort_scale_i)^2 in Python floats, for speed: numpy's division and square
+        # entry by entry, summed left to right as numpy sums 4 entries (the same bits, tested)
+        effort = sum([x * x for x in map(truediv, command.tolist(), self._effort_scale_list)])
         terms = {
             "tracking": -float(e @ e) / 1e-6 * self.control_dt,
-            "effort": -self.effort_weight
-            * float(np.sum((command / self.effort_scale) ** 2)) * self.control_dt,
+            "effort": -self.effort_weight * effort * self.control_dt,
         }
-        if self._over_error_limit():
+        if over:
             terms["safety"] = -100.0
         return terms
 

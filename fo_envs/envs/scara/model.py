@@ -7,6 +7,7 @@ Internal coordinates theta = [theta1..theta4] (eq. 1), external x = [x, y, z, th
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -78,25 +79,28 @@ class ScaraArm:
         self._ipos6 = self.model.body_ipos[self._body6].copy()
 
     # ---- analytic model (eqs. 3-7, 12) ----------------------------------------
-    def forward_kinematics(self, theta) -> np.ndarray:
-        """x = [x, y, z, theta] of point E (eqs. 3-6)."""
-        p = self.params
-        t1, t2, t3, t4 = theta
-        r = p.l3 * np.cos(t3)
-        return np.array([
-            p.l2 * np.cos(t1) + r * np.cos(t1 + t2),
-            p.l2 * np.sin(t1) + r * np.sin(t1 + t2),
-            p.l1 - p.l3 * np.sin(t3) - p.l4,
-            t1 + t2 + t4,
-        ])
+    # In Python floats with math's sin and cos, for speed (on 4 angles each numpy call costs more than
+    # its arithmetic): the expressions of the former numpy forms, term by term in the same order, so the
+    # same bits (tests/envs/test_scara_speed_invariants.py holds them against those forms).
+    @staticmethod
+    def _trig(theta) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """((t1, t3, t4, t1 + t2), (s1, c1, s12, c12, s3, c3)): the angles and the sines and cosines
+        the model uses, once."""
+        t1, t2, t3, t4 = np.asarray(theta, dtype=float).tolist()
+        t12 = t1 + t2
+        return ((t1, t3, t4, t12),
+                (math.sin(t1), math.cos(t1), math.sin(t12), math.cos(t12), math.sin(t3), math.cos(t3)))
 
-    def jacobian(self, theta) -> np.ndarray:
-        """J(theta) with xdot = J thetadot (eq. 7)."""
+    def _forward(self, angles, trig) -> np.ndarray:
         p = self.params
-        t1, t2, t3, _ = theta
-        s1, c1 = np.sin(t1), np.cos(t1)
-        s12, c12 = np.sin(t1 + t2), np.cos(t1 + t2)
-        s3, c3 = np.sin(t3), np.cos(t3)
+        _, _, t4, t12 = angles
+        s1, c1, s12, c12, s3, c3 = trig
+        r = p.l3 * c3
+        return np.array([p.l2 * c1 + r * c12, p.l2 * s1 + r * s12, p.l1 - p.l3 * s3 - p.l4, t12 + t4])
+
+    def _jacobian(self, trig) -> np.ndarray:
+        p = self.params
+        s1, c1, s12, c12, s3, c3 = trig
         return np.array([
             [-p.l2 * s1 - p.l3 * c3 * s12, -p.l3 * c3 * s12, -p.l3 * s3 * c12, 0.0],
             [p.l2 * c1 + p.l3 * c3 * c12, p.l3 * c3 * c12, -p.l3 * s3 * s12, 0.0],
@@ -104,13 +108,28 @@ class ScaraArm:
             [1.0, 1.0, 0.0, 1.0],
         ])
 
+    def _gravity(self, t3: float, c3: float) -> np.ndarray:
+        p = self.params
+        return np.array([0.0, 0.0, -p.gravity_moment * p.g * c3 + p.k3 * (t3 - p.theta3p), 0.0])
+
+    def forward_kinematics(self, theta) -> np.ndarray:
+        """x = [x, y, z, theta] of point E (eqs. 3-6)."""
+        return self._forward(*self._trig(theta))
+
+    def jacobian(self, theta) -> np.ndarray:
+        """J(theta) with xdot = J thetadot (eq. 7)."""
+        return self._jacobian(self._trig(theta)[1])
+
     def gravity_compensation(self, theta) -> np.ndarray:
         """tau_g (eq. 12): only joint 3 is loaded by gravity and by the spring."""
-        p = self.params
-        t3 = theta[2]
-        tau = np.zeros(4)
-        tau[2] = -p.gravity_moment * p.g * np.cos(t3) + p.k3 * (t3 - p.theta3p)
-        return tau
+        angles, trig = self._trig(theta)
+        return self._gravity(angles[1], trig[5])
+
+    def controller_model(self, theta) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(forward_kinematics, jacobian, gravity_compensation) at ``theta``, the three from one
+        evaluation of the sines and cosines: what the controller needs at each sample."""
+        angles, trig = self._trig(theta)
+        return self._forward(angles, trig), self._jacobian(trig), self._gravity(angles[1], trig[5])
 
     def inverse_kinematics(self, x) -> np.ndarray:
         """theta for external coordinates x, elbow branch of THETA_REF (theta2 > 0)."""
@@ -129,11 +148,12 @@ class ScaraArm:
         return np.array([t1, t2, t3, th - t1 - t2])
 
     # ---- MuJoCo accessors -------------------------------------------------------
+    # (an index array makes numpy copy: the result is the caller's own)
     def joint_angles(self) -> np.ndarray:
-        return self.data.qpos[self._qadr].copy()
+        return self.data.qpos[self._qadr]
 
     def joint_velocities(self) -> np.ndarray:
-        return self.data.qvel[self._vadr].copy()
+        return self.data.qvel[self._vadr]
 
     def set_joint_state(self, theta, theta_dot=(0.0, 0.0, 0.0, 0.0)) -> None:
         """Put the arm at ``theta`` with the passive four-bar joints closing the loop."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -83,7 +84,7 @@ class GoReturnSetpoint:
         """Set point (x, xdot, xddot) at time ``t``."""
         x0 = np.asarray(self.x0, dtype=float)
         seg = self.t_mov + self.t_stop
-        k = int(np.floor(t / seg)) if t > 0 else 0
+        k = math.floor(t / seg) if t > 0 else 0  # (math's: numpy's floor, without a numpy scalar)
         if k >= 2 * len(self.displacements):
             return x0.copy(), np.zeros_like(x0), np.zeros_like(x0)
         dx = np.asarray(self.displacements[k // 2], dtype=float)

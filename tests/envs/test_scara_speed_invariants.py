@@ -3,8 +3,11 @@ the NumPy forms they replaced (written out here as the reference), so every epis
 (tests/envs/test_scara_contract.py and tests/envs/test_puu_contract.py hold the episodes themselves).
 No timing here."""
 
+import math
+
 import numpy as np
 
+from fo_envs.core.trajectories import GoReturnSetpoint
 from fo_envs.envs.scara.env import ScaraTrackingEnv
 from fo_envs.envs.scara.model import ScaraArm
 
@@ -98,3 +101,11 @@ def test_observation_values_are_the_former_dict():
     want["phase"] = env.time / env.setpoint.duration
     got = env._scenario_obs_values()
     assert set(got) == set(want) and all(float(want[k]) == got[k] for k in want)
+
+
+def test_setpoint_segment_index_is_numpys_floor():
+    sp = GoReturnSetpoint(x0=np.zeros(4), displacements=[np.ones(4)] * 6, t_mov=0.3, t_stop=1.0, alpha=0.2)
+    seg = sp.t_mov + sp.t_stop
+    for k in range(0, 4000):
+        t = k * 0.005
+        assert math.floor(t / seg) == int(np.floor(t / seg))

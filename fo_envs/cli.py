@@ -367,7 +367,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=3000, help="steps to time (default: %(default)s)")
     p.add_argument("--vector", type=int, default=None, metavar="N",
                    help="time the native vector env of N envs (gym.make_vec) against one env instead, "
-                        "in worker processes and in one process (with --all: every env)")
+                        "in worker processes and in one process (with --all: every env; default: no "
+                        "vector env)")
     p.add_argument("--json", action="store_true",
                    help='print one JSON object {"env_steps_per_s", "physics_only_steps_per_s", "ratio"} '
                         "instead of the text report")

@@ -99,20 +99,10 @@ def run_vector(num_envs: int, steps: int = 3000, as_json: bool = False, env_ids=
     """``measure_vector`` for ``env_ids`` (default: every registered env) in one run; prints a table,
     or with ``as_json`` one JSON object per env and line (the table then on stderr)."""
     steps = _check_steps(steps)
-    ids = list(ENVS) if env_ids is None else list(env_ids)
-    unknown = [i for i in ids if i not in ENVS]
-    if unknown:
-        raise ValueError(f"unknown env id(s) {unknown}; valid: {', '.join(ENVS)}")
-    rows = []
-    for k, env_id in enumerate(ids, 1):
-        print(f"[{k}/{len(ids)}] {env_id}: {steps} steps of one env, then of {num_envs} in the native "
-              "vector env (worker processes, then in this process) ...", file=sys.stderr, flush=True)
-        row = {"env": env_id, **measure_vector(env_id, num_envs, steps)}
-        rows.append(row)
-        if as_json:
-            print(json.dumps(row), flush=True)
-    print(format_vector_table(rows, steps), file=sys.stderr if as_json else sys.stdout)
-    return rows
+    return _run_each(env_ids, as_json, f"{steps} steps of one env, then of {num_envs} in the native vector "
+                     "env (worker processes, then in this process)",
+                     lambda env_id: measure_vector(env_id, num_envs, steps),
+                     lambda rows: format_vector_table(rows, steps))
 
 
 def format_vector_table(rows: list[dict], steps: int) -> str:
@@ -189,21 +179,30 @@ def run_all(steps: int = 3000, as_json: bool = False, env_ids=None) -> list[dict
     one JSON object per env and line; returns the rows (``{"env", "env_steps_per_s",
     "physics_only_steps_per_s", "ratio", "substeps"}``)."""
     steps = _check_steps(steps)
+
+    def row(env_id: str) -> dict:
+        result, n_sub = measure(env_id, steps)
+        return {**result, "substeps": n_sub}
+
+    return _run_each(env_ids, as_json, f"{steps} env steps, then {steps} bare physics steps", row,
+                     lambda rows: format_table(rows, steps))
+
+
+def _run_each(env_ids, as_json: bool, what: str, measure_row, table) -> list[dict]:
+    """``measure_row(env_id)`` for every id of ``env_ids`` (default: every registered env) in one run,
+    after a progress line (``what``) on stderr; prints ``table(rows)``, or with ``as_json`` one JSON
+    object per env and line on stdout and the table on stderr (stdout stays JSON lines)."""
     ids = list(ENVS) if env_ids is None else list(env_ids)
     unknown = [i for i in ids if i not in ENVS]
     if unknown:
         raise ValueError(f"unknown env id(s) {unknown}; valid: {', '.join(ENVS)}")
     rows = []
     for k, env_id in enumerate(ids, 1):
-        print(f"[{k}/{len(ids)}] {env_id}: {steps} env steps, then {steps} bare physics steps ...",
-              file=sys.stderr, flush=True)
-        result, n_sub = measure(env_id, steps)
-        row = {"env": env_id, **result, "substeps": n_sub}
-        rows.append(row)
+        print(f"[{k}/{len(ids)}] {env_id}: {what} ...", file=sys.stderr, flush=True)
+        rows.append({"env": env_id, **measure_row(env_id)})
         if as_json:
-            print(json.dumps(row), flush=True)
-    # the table also with --json, on stderr: stdout stays one JSON object per line
-    print(format_table(rows, steps), file=sys.stderr if as_json else sys.stdout)
+            print(json.dumps(rows[-1]), flush=True)
+    print(table(rows), file=sys.stderr if as_json else sys.stdout)
     return rows
 
 

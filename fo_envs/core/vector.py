@@ -118,13 +118,18 @@ def stack_infos(infos: list[dict]) -> dict:
                 array = np.full(n, None, dtype=object)
                 for j, v in zip(where, values, strict=True):  # one by one: a sequence stays one object
                     array[j] = v
+            elif len(where) == n and not isinstance(first, np.ndarray):  # the usual case, in one call
+                array = np.array(values, dtype=type(first))
             else:
                 is_array = isinstance(first, np.ndarray)
                 array = np.zeros((n, *(first.shape if is_array else ())),
                                  dtype=first.dtype if is_array else type(first))
                 array[where] = values
-        mask = np.zeros(n, dtype=np.bool_)
-        mask[where] = True
+        if len(where) == n:
+            mask = np.ones(n, dtype=np.bool_)
+        else:
+            mask = np.zeros(n, dtype=np.bool_)
+            mask[where] = True
         out[key], out[f"_{key}"] = array, mask
     return out
 

@@ -7,7 +7,7 @@
 Why batches. Each env spends most of a step in Python (its controller, reward and observation), so
 a process per core is what runs N envs faster, and the cost of a process hop must be paid once per
 batch, not once per env. Measured on this project's 2-core machine (docs/benchmark.md, "Vector envs"):
-Gymnasium's ``AsyncVectorEnv`` (one process per env) ran at 0.52x one env's steps/s on the SCARA,
+Gymnasium's ``AsyncVectorEnv`` (a process per env; 2 of them) ran at 0.52x one env's steps/s on the SCARA,
 about 1 ms of inter-process cost per env step. Threads in one process did not pay either: MuJoCo
 releases the GIL inside ``mj_step``, but a control period's physics is a short call (0.1-0.3 ms), and
 handing the GIL back and forth ate the overlap (16 envs' bare physics on 2 threads: 0.96-1.06x of
@@ -22,7 +22,8 @@ a waiting process polls its pipe for ``SPIN_S`` before it sleeps. ``workers=1`` 
 Env i is the env ``gym.make`` builds, unwrapped, and is stepped by the same code, so it gives exactly
 the single env's trajectory for its seed (tests/core/test_vector.py). Seeds, ``reset_mask`` and
 autoreset follow Gymnasium's rules as ``SyncVectorEnv`` does: ``reset(seed=s)`` seeds env i with
-``s + i``; ``autoreset_mode`` is ``next_step`` (the default), ``same_step`` or ``disabled``; infos are
+``s + i``; ``autoreset_mode`` is ``"NextStep"`` (the default), ``"SameStep"`` or ``"Disabled"``
+(``gymnasium.vector.AutoresetMode``); infos are
 Gymnasium's dict of arrays with ``_key`` masks, merged across batches.
 """
 

@@ -70,3 +70,15 @@ def test_readme_train_line_then_eval(tmp_path):
     # the recipe trains on task="benchmark", whose episode lengths vary
     assert row["length"] > 0 and not row["diverged"] and math.isfinite(row["reward"])
     assert f"runs/agents/{NAME}.zip" in proc.stdout
+
+
+def test_installed_script_trains_on_the_native_vector_env(tmp_path):
+    """`fo-envs train --n-envs 2` through the console script (its workers start by forkserver from
+    a real __main__), and a bad --n-envs is a usage error."""
+    proc = _run("train", "fo_envs/InertialAxis-v0", "--steps", "400", "--eval-freq", "400", "--n-envs", "2",
+                "--out", "runs/agents", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    side = json.loads((tmp_path / "runs" / "agents" / "InertialAxis-v0_pdd_sac_seed0.json").read_text())
+    assert side["n_envs"] == 2 and "--n-envs 2" in side["command"]
+    bad = _run("train", "fo_envs/InertialAxis-v0", "--n-envs", "0", cwd=tmp_path)
+    assert bad.returncode == 2 and "--n-envs must be >= 1, got 0" in bad.stderr

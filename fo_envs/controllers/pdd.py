@@ -30,15 +30,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from fo_envs.core.floats import clip
 from fo_envs.core.fractional import FractionalDerivative, gl_weight_sum
 
 #: eq. 2: the half derivative truncated to z^-6, i.e. 7 coefficients w_0..w_6
 HALF_DERIVATIVE_ORDER = 6
 
 PDD_CONTROLLERS = ("pd", "pdd")
-#: ``PDDController.command`` works per channel in Python floats up to this many channels (an env's
-#: axes), on arrays beyond (the batched closed-form loop): the same bits either way
-_SCALAR_CHANNELS = 8
 
 #: default overshoot tolerance of the no-overshoot criterion, as a fraction of the step. A
 #: tolerance is needed: exactly zero overshoot is never reached without saturation and
@@ -138,9 +136,8 @@ class PDDController:
         # the array forms, so the same bits (tests/envs/test_pdd_speed_invariants.py):
         #   D^1 e = (e - e_prev) / T,  u = Kp e + Kd D^1 e + Khd D^1/2 e  (left to right),
         #   sat(u) = np.clip(u, -tau_max, tau_max) (``clip``).
-        # The closed-form loop (``step_response``) runs a batch of up to ~100 channels: numpy there.
-        if self.channels > _SCALAR_CHANNELS:
-            return self._command_batch(e, half)
+        # The batched closed-form loop (``step_response``, up to ~100 channels) runs this too: on
+        # 60 channels it cost 10 ms more than the array form over a whole response.
         e_now, dt = e.tolist(), self.dt
         d = [(x - p) / dt for x, p in zip(e_now, self._e_prev, strict=True)]
         self._e_prev = e_now
@@ -151,21 +148,6 @@ class PDDController:
         if self._tau_max is None:
             return self.last_unsaturated
         return np.array([clip(x, t) for x, t in zip(u, self._tau_max, strict=True)])
-
-    def _command_batch(self, e: np.ndarray, half: np.ndarray) -> np.ndarray:
-        """``command``'s arithmetic on arrays (many channels)."""
-        self.last_derivative = (e - np.array(self._e_prev)) / self.dt
-        self._e_prev = e.tolist()
-        u = self.kp * e + self.kd * self.last_derivative + self.khd * half
-        self.last_unsaturated = u
-        return u if self.tau_max is None else np.clip(u, -self.tau_max, self.tau_max)
-
-
-def clip(x: float, limit: float) -> float:
-    """``np.clip(x, -limit, limit)`` of one float (limit > 0), bit for bit: NaN stays NaN (neither
-    comparison holds), and x is returned itself when inside, as np.clip does. Cheaper than
-    ``min(max(x, -limit), limit)`` (two builtin calls)."""
-    return -limit if x < -limit else limit if x > limit else x
 
 
 # ---- the closed-form discrete loop on 1/(J s^2) ------------------------------------------

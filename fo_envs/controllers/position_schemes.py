@@ -24,7 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fo_envs.controllers.pdd import HALF_DERIVATIVE_ORDER, PDDController, PDDGains, clip
+from fo_envs.controllers.pdd import HALF_DERIVATIVE_ORDER, PDDController, PDDGains
+from fo_envs.core.floats import clip
 from fo_envs.core.validation import check_choice
 
 SCHEMES = ("joint", "inverse_jacobian", "transpose_jacobian")
@@ -123,7 +124,7 @@ class RrprPositionController:
         if self.scheme == "transpose_jacobian":
             u = jac.T @ u
             self.last_unsaturated = u
-            # np.clip(u, -tau_max, tau_max) per entry in floats, for speed (same bits: pdd.clip)
+            # np.clip(u, -tau_max, tau_max) per entry in floats, for speed (same bits: floats.clip)
             u = np.array([clip(x, t) for x, t in zip(u.tolist(), self._tau_max, strict=True)])
         else:
             self.last_unsaturated = self.pdd.last_unsaturated

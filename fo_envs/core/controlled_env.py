@@ -91,6 +91,7 @@ from fo_envs.core.contract import (
     fill_docstring,
     observation_table,
 )
+from fo_envs.core.floats import clip
 from fo_envs.core.validation import check_time_steps
 
 ACTION_MODES = ("residual", "direct")
@@ -336,15 +337,15 @@ class ControlledEnv(gym.Env, EzPickle):
             raise ValueError(f"action must be finite (no NaN or inf), got {a}")
         # Per entry in Python floats, for speed (an action has a handful of entries, and each numpy
         # call on them costs more than the arithmetic): the same IEEE operations in the same order as
-        # the array form, so the same bits. ``min(max(x, lo), hi)`` is np.minimum(np.maximum(x, lo), hi)
-        # (x first: a NaN is kept). The action is clipped to [-1, 1] (documented), then scaled.
+        # the array form, so the same bits (``clip`` is np.clip's, a NaN kept). The action is clipped
+        # to [-1, 1] (documented), then scaled.
         if self.action_mode == "residual":
-            u = [c + s * min(max(x, -1.0), 1.0) for c, s, x in
+            u = [c + s * clip(x, 1.0) for c, s, x in
                  zip(self.classical_command.tolist(), self.residual_scale.tolist(), a, strict=True)]
         else:
-            u = [s * min(max(x, -1.0), 1.0) for s, x in zip(self.command_scale.tolist(), a, strict=True)]
+            u = [s * clip(x, 1.0) for s, x in zip(self.command_scale.tolist(), a, strict=True)]
         if self.command_limit is not None:  # u has m entries (the zip above is strict), as the limit
-            u = [min(max(x, -lim), lim) for x, lim in zip(u, self.command_limit.tolist(), strict=False)]
+            u = [clip(x, lim) for x, lim in zip(u, self.command_limit.tolist(), strict=False)]
         return np.array(u)
 
     def step(self, action):

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from fo_envs.controllers import position_schemes
-from fo_envs.controllers.pdd import _SCALAR_CHANNELS, PDDController, clip
+from fo_envs.controllers.pdd import PDDController
 from fo_envs.controllers.position_schemes import RrprPositionController, _solve
+from fo_envs.core.floats import clip
 from fo_envs.envs.rrpr.model import RrprScara
 
 RNG = np.random.default_rng(20240616)
@@ -30,24 +31,33 @@ def test_clip_is_np_clip():
         assert np.array_equal(np.signbit(got), np.signbit(np.clip(x, -limit, limit)))
 
 
-@pytest.mark.parametrize("channels", [1, 4])
+def _array_command(ctrl: PDDController, e: np.ndarray, half: np.ndarray, e_prev: np.ndarray):
+    """The pre-speed array arithmetic of ``PDDController.command`` (after the filter's update):
+    (D^1 e, u before saturation, the saturated u)."""
+    d = (e - e_prev) / ctrl.dt
+    u = ctrl.kp * e + ctrl.kd * d + ctrl.khd * half
+    return d, u, (u if ctrl.tau_max is None else np.clip(u, -ctrl.tau_max, ctrl.tau_max))
+
+
+@pytest.mark.parametrize("channels", [1, 4, 60])  # 60: the batched closed-form loop's size
 @pytest.mark.parametrize("tau_max", [None, 0.5])
-def test_controller_scalar_path_is_the_array_path(channels, tau_max):
-    """``command``'s per-channel floats against its array form (``_command_batch``, the pre-speed
-    arithmetic), on the same controller state."""
+def test_controller_float_form_is_the_array_form(channels, tau_max):
+    """``command``'s per-channel floats against the array form on the same inputs, step by step."""
     kw = dict(kp=RNG.uniform(0, 900, channels), kd=RNG.uniform(0, 200, channels),
               khd=RNG.uniform(0, 100, channels), dt=0.01, tau_max=tau_max, channels=channels)
-    fast, batch = PDDController(**kw), PDDController(**kw)
-    assert channels <= _SCALAR_CHANNELS
+    fast, ref = PDDController(**kw), PDDController(**kw)
     errors = _samples(400, channels, 0.01)
     errors[100, 0], errors[200, -1], errors[300, 0] = np.nan, np.inf, -0.0
+    e_prev = np.zeros(channels)
     for e in errors:
         got = fast.command(e.copy())
-        half = batch._half.update(e.copy())  # ``command`` on the array form, step by step
-        batch.last_half_derivative = half
-        _same(got, batch._command_batch(e.copy(), half))
-        for name in ("last_derivative", "last_half_derivative", "last_unsaturated"):
-            _same(getattr(fast, name), getattr(batch, name))
+        half = ref._half.update(e.copy())
+        d, u, sat = _array_command(ref, e, half, e_prev)
+        e_prev = e.copy()
+        _same(got, sat)
+        _same(fast.last_derivative, d)
+        _same(fast.last_half_derivative, half)
+        _same(fast.last_unsaturated, u)
 
 
 def test_controller_takes_one_error_for_every_channel():

@@ -85,12 +85,24 @@ def test_scheme_gravity_default_adds_zeros():
     assert not np.signbit(out).any()
 
 
-def test_kinematics_is_forward_kinematics_and_jacobian():
+def test_kinematics_is_the_numpy_scalar_forms():
+    """RrprScara.kinematics (behind forward_kinematics and jacobian) against the former numpy-scalar
+    forms of x(q) and J(q), bit for bit."""
     arm = RrprScara()
+    p = arm.params
     for q in RNG.uniform(-4, 4, size=(3000, 4)):
+        q1, q2, q3, q4 = q
+        s1, c1, s12, c12 = np.sin(q1), np.cos(q1), np.sin(q1 + q2), np.cos(q1 + q2)
+        x_ref = np.array([p.l1 * np.cos(q1) + p.l2 * np.cos(q1 + q2),
+                          p.l1 * np.sin(q1) + p.l2 * np.sin(q1 + q2), p.l0 - p.l3 - q3, q1 + q2 + q4])
+        jac_ref = np.array([[-p.l1 * s1 - p.l2 * s12, -p.l2 * s12, 0.0, 0.0],
+                            [p.l1 * c1 + p.l2 * c12, p.l2 * c12, 0.0, 0.0],
+                            [0.0, 0.0, -1.0, 0.0], [1.0, 1.0, 0.0, 1.0]])
         x, jac = arm.kinematics(q)
-        _same(x, arm.forward_kinematics(q))
-        _same(jac, arm.jacobian(q))
+        _same(x, x_ref)
+        _same(jac, jac_ref)
+        _same(arm.forward_kinematics(q), x_ref)
+        _same(arm.jacobian(q), jac_ref)
 
 
 def test_reward_float_forms_are_the_numpy_forms():

@@ -109,38 +109,22 @@ class RrprScara:
     # ---- analytic model -----------------------------------------------------------
     def forward_kinematics(self, q) -> np.ndarray:
         """x = [x, y, z, theta] of point E."""
-        p = self.params
-        q1, q2, q3, q4 = q
-        return np.array([
-            p.l1 * np.cos(q1) + p.l2 * np.cos(q1 + q2),
-            p.l1 * np.sin(q1) + p.l2 * np.sin(q1 + q2),
-            p.l0 - p.l3 - q3,
-            q1 + q2 + q4,
-        ])
+        return self.kinematics(q)[0]
 
     def jacobian(self, q) -> np.ndarray:
         """J(q) with xdot = J qdot."""
-        p = self.params
-        q1, q2 = q[0], q[1]
-        s1, c1 = np.sin(q1), np.cos(q1)
-        s12, c12 = np.sin(q1 + q2), np.cos(q1 + q2)
-        return np.array([
-            [-p.l1 * s1 - p.l2 * s12, -p.l2 * s12, 0.0, 0.0],
-            [p.l1 * c1 + p.l2 * c12, p.l2 * c12, 0.0, 0.0],
-            [0.0, 0.0, -1.0, 0.0],
-            [1.0, 1.0, 0.0, 1.0],
-        ])
+        return self.kinematics(q)[1]
 
     def kinematics(self, q) -> tuple[np.ndarray, np.ndarray]:
-        """(``forward_kinematics(q)``, ``jacobian(q)``) bit for bit, from one evaluation of the four
-        sines and cosines both use (numpy's, as theirs), the rest in Python floats in the same order
-        (the same IEEE operations as numpy's scalars): for speed, the controller needs both at each
-        sample (tests/envs/test_pdd_speed_invariants.py)."""
+        """(x(q), J(q)) from one evaluation of the sines and cosines both use (numpy's), the rest in
+        Python floats: the controller needs both at each sample, and on four angles each numpy call
+        costs more than its arithmetic. The same IEEE operations in the same order as the former
+        numpy-scalar forms, so the same bits (tests/envs/test_pdd_speed_invariants.py)."""
         p = self.params
         q1, q2, q3, q4 = q
         q12 = q1 + q2
         s1, c1, s12, c12 = (float(v) for v in (np.sin(q1), np.cos(q1), np.sin(q12), np.cos(q12)))
-        q1, q2, q3, q4, q12 = float(q1), float(q2), float(q3), float(q4), float(q12)
+        q3, q4, q12 = float(q3), float(q4), float(q12)
         x = np.array([p.l1 * c1 + p.l2 * c12, p.l1 * s1 + p.l2 * s12, p.l0 - p.l3 - q3, q12 + q4])
         jac = np.array([
             [-p.l1 * s1 - p.l2 * s12, -p.l2 * s12, 0.0, 0.0],

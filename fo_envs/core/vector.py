@@ -30,7 +30,6 @@ Gymnasium's dict of arrays with ``_key`` masks, merged across batches.
 from __future__ import annotations
 
 import multiprocessing as mp
-import os
 import sys
 import time
 import traceback
@@ -42,14 +41,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from fo_envs.core.controlled_env import ControlledEnv
-
-
-def available_cores() -> int:
-    """The cores this process may run on (its affinity, not the machine's count)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        return os.cpu_count() or 1
+from fo_envs.core.parallel import default_jobs
 
 
 def _check_count(name: str, value, *, allow_none: bool = False) -> int | None:
@@ -285,7 +277,8 @@ class _RemoteBatch:
 class ControlledVectorEnv(VectorEnv):
     """``num_envs`` envs of ``env_class(**env_kwargs)`` in ``workers`` batches.
 
-    ``workers`` (default: the cores this process may use, at most ``num_envs``) counts this process:
+    ``workers`` (default: ``core.parallel.default_jobs()``, the machine's cores, or 1 inside a
+    worker process so that pools never nest; at most ``num_envs``) counts this process:
     batch 0 steps here while the ``workers - 1`` worker processes step the others; 1 steps every env
     here. ``autoreset_mode`` is ``SyncVectorEnv``'s. ``context`` is the multiprocessing start method
     of the workers: None (the default) is the platform's, as for Gymnasium's ``AsyncVectorEnv``
@@ -301,7 +294,7 @@ class ControlledVectorEnv(VectorEnv):
         num_envs = _check_count("num_envs", num_envs)
         workers = _check_count("workers", workers, allow_none=True)
         if workers is None:
-            workers = min(available_cores(), num_envs)
+            workers = min(default_jobs(), num_envs)
         if workers > num_envs:
             raise ValueError(f"workers must be at most num_envs ({num_envs}): a worker steps at least one "
                              f"env; got workers={workers}")

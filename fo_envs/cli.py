@@ -327,10 +327,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "on the validation seeds (default: the recipe's eval_freq)")
     p.add_argument("--n-envs", type=int, default=1, metavar="N",
                    help="train on N envs at once, in the native vector env (gym.make_vec; one batch "
-                        "per core, all in the run's own process inside a --jobs pool); env w starts from the run's training-env seed + w. SB3 counts "
-                        "the recipe's train_freq / gradient_steps (SAC, TD3) and n_steps (PPO) per vector "
-                        "step: with N envs a SAC recipe makes 1/N of its gradient steps per transition, and "
-                        "a PPO rollout holds N x n_steps (default: %(default)s)")
+                        "per core, all in the run's own process inside a --jobs pool); env w starts "
+                        "from the run's training-env seed + w. SB3 counts the recipe's train_freq / "
+                        "gradient_steps (SAC, TD3) and n_steps (PPO) per vector step: with N envs a SAC "
+                        "recipe makes 1/N of its gradient steps per transition, and a PPO rollout holds "
+                        "N x n_steps (default: %(default)s)")
     p.add_argument("--log-every", type=int, default=1000, metavar="STEPS",
                    help="log the mean reward per step, the mean episode return and the ETA every STEPS "
                         "steps (default: %(default)s)")

@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 
 from fo_envs.controllers.pdd import PDDController
+from fo_envs.envs.inertial_axis.model import replicated_model
 from fo_envs.registry import register_all
 
 #: the hooks ``bound`` replaces by constants (the base class's own work stays)
@@ -39,22 +40,10 @@ def _cpu(fn, k: int) -> float:
     return (time.process_time() - t) / k
 
 
-def replicated_axis_model(single: mujoco.MjModel, n: int) -> mujoco.MjModel:
-    """n copies of the inertial axis's rotor (its inertia, timestep and integrator) in one model."""
-    inertia = " ".join(str(v) for v in single.body_inertia[1])
-    bodies = "".join(f'<body name="rotor{i}" pos="{i} 0 0"><joint name="theta{i}" type="hinge" axis="0 0 1"/>'
-                     f'<inertial pos="0 0 0" mass="1" diaginertia="{inertia}"/></body>' for i in range(n))
-    motors = "".join(f'<motor name="tau{i}" joint="theta{i}"/>' for i in range(n))
-    integrator = mujoco.mjtIntegrator(single.opt.integrator).name.removeprefix("mjINT_")
-    xml = (f'<mujoco><option timestep="{single.opt.timestep}" gravity="0 0 0" integrator="{integrator}"/>'
-           f"<worldbody>{bodies}</worldbody><actuator>{motors}</actuator></mujoco>")
-    return mujoco.MjModel.from_xml_string(xml)
-
-
 def physics(n: int, steps: int, rounds: int) -> dict:
     env = gym.make("fo_envs/InertialAxis-v0").unwrapped
     m1, sub = env.mj_model, env.n_substeps
-    mn = replicated_axis_model(m1, n)
+    mn = replicated_model(m1, n)
     d1, dn = mujoco.MjData(m1), mujoco.MjData(mn)
     d1.ctrl[:] = dn.ctrl[:] = 0.3
     one, many = [], []

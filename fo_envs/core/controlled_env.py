@@ -183,6 +183,9 @@ class ControlledEnv(gym.Env, EzPickle):
     scenario_params: tuple[Param, ...] = ()
     #: the keys ``reset(options=...)`` takes
     reset_options: tuple[Param, ...] = ()
+    #: ``"module:Class"`` of the scenario's ``core.batched.BatchedScenario``: N envs stepped at once in
+    #: the native vector env (None: its batches step env by env)
+    batched: str | None = None
     #: every keyword: ``controller``, then ``scenario_params``, then the other ``SHARED_PARAMS``
     #: (set for each scenario on the contract when its class is created)
     params: tuple[Param, ...] = ()
@@ -373,6 +376,15 @@ class ControlledEnv(gym.Env, EzPickle):
             if not (math.isfinite(reward) and math.isfinite(sum(obs.tolist()))
                     and math.isfinite(sum(self.classical_command.tolist()))):
                 cause = self._nonfinite_problem(obs, terms, self.classical_command)
+        if cause is not None:
+            terms = reward = terminated = obs = None
+        return self._step_tail(u, cause, terms, reward, terminated, obs)
+
+    def _step_tail(self, u: np.ndarray, cause: str | None, terms, reward, terminated, obs):
+        """The rest of ``step`` once the step's outcome is known: the divergence outcome (if ``cause``),
+        the cost, the info, the episode's metrics at its end. ``terms``, ``reward``, ``terminated`` and
+        ``obs`` are the scenario's (ignored on divergence). The batched envs (``core.batched``) finish
+        an ending step of each env here too, so the two cannot differ."""
         info: dict[str, Any] = {"time": self.time, "diverged": cause is not None}
         if cause is not None:
             terms = {"divergence": -self.divergence_penalty}
@@ -392,9 +404,13 @@ class ControlledEnv(gym.Env, EzPickle):
             self._cost_sums[k] = self._cost_sums.get(k, 0.0) + v
         info.update(self._scenario_info())
         if terminated or truncated:
-            info["metrics"] = {**self._scenario_metrics(), "cost": self._cost_total,
-                               "violated": self._cost_total > 0, "cost_terms": dict(self._cost_sums)}
+            info["metrics"] = self._episode_metrics()
         return obs, float(reward), bool(terminated), bool(truncated), info
+
+    def _episode_metrics(self) -> dict:
+        """The episode's metrics at its end: the scenario's, with the cost's totals."""
+        return {**self._scenario_metrics(), "cost": self._cost_total, "violated": self._cost_total > 0,
+                "cost_terms": dict(self._cost_sums)}
 
     def _delayed(self, command: np.ndarray) -> np.ndarray:
         """The command the actuators get this step: ``command`` itself, or with ``action_delay=d``

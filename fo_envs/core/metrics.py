@@ -70,6 +70,13 @@ class EpisodeMetrics:
         self._e.append(np.array(error, dtype=float))
         self._u.append(np.array(effort, dtype=float))
 
+    def load(self, t, errors, efforts) -> None:
+        """Replace the samples by these (arrays of shape (N,), (N, n_err), (N, n_eff)): what N calls
+        of ``add`` with their rows would hold (the batched envs keep their samples in arrays)."""
+        self._t = np.asarray(t, dtype=float).tolist()
+        self._e = [np.array(row, dtype=float) for row in errors]
+        self._u = [np.array(row, dtype=float) for row in efforts]
+
     @property
     def n_samples(self) -> int:
         return len(self._t)

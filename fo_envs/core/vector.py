@@ -40,6 +40,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from fo_envs.core.batched import batched_class
 from fo_envs.core.controlled_env import ControlledEnv
 from fo_envs.core.parallel import default_jobs
 
@@ -67,8 +68,45 @@ class _Batch(SyncVectorEnv):
 
     def __init__(self, env_class: type, n: int, env_kwargs: dict, autoreset_mode):
         super().__init__([partial(env_class, **env_kwargs)] * n, copy=False, autoreset_mode=autoreset_mode)
+        #: the scenario's batched class for these keywords (None: env by env); ``stepper`` is built from
+        #: the envs whenever they may have changed outside a step (``_fresh``)
+        self.batched = batched_class(env_class, self.envs[0].keywords)
+        self._stepper = None
+
+    def _fresh(self) -> None:
+        """The envs hold the state (the batch copied it back); a new batch is built at the next step."""
+        if self._stepper is not None:
+            self._stepper.scatter_all()
+            self._stepper = None
+
+    def reset(self, *, seed=None, options=None):
+        self._fresh()
+        return super().reset(seed=seed, options=options)
 
     def step(self, actions):
+        if self.batched is not None and not self._autoreset_envs.any():
+            if self._stepper is None:
+                self._stepper = self.batched(self.envs)
+            return self._batched_step(actions)
+        self._fresh()
+        return self._step_each(actions)
+
+    def _batched_step(self, actions):
+        obs, rewards, terminated, truncated, infos = self._stepper.step(actions)
+        if isinstance(infos, list):  # some env ended: each finished its step itself
+            if self.autoreset_mode == AutoresetMode.SAME_STEP:
+                self._fresh()
+                for i, env in enumerate(self.envs):
+                    if terminated[i] or truncated[i]:
+                        final = {"final_obs": obs[i].copy(), "final_info": infos[i]}
+                        o, reset_info = env.reset()
+                        obs[i], infos[i] = o, {**final, **reset_info}
+            infos = stack_infos(infos)
+        self._autoreset_envs = terminated | truncated
+        self._env_obs = list(obs)
+        return obs, rewards, terminated, truncated, infos
+
+    def _step_each(self, actions):
         mode, n = self.autoreset_mode, self.num_envs
         obs, infos = [None] * n, [None] * n
         rewards = np.zeros(n)
@@ -129,6 +167,8 @@ def stack_infos(infos: list[dict]) -> dict:
 
 def _handle(venv: _Batch, command: str, args: tuple):
     """One request to a batch: what it returns is sent back to the parent."""
+    if command not in ("step", "reset", "spaces"):  # it reads or changes the envs: they hold the state
+        venv._fresh()
     if command == "step":
         return venv.step(args[0])
     if command == "reset":

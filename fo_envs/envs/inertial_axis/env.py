@@ -109,6 +109,7 @@ class InertialAxisEnv(ControlledEnv):
 
     controllers = PDD_CONTROLLERS
     default_controller = "pdd"
+    batched = "fo_envs.envs.inertial_axis.batched:InertialAxisBatch"
     command_names = ("tau",)
     obs_fields = (
         ObsField("e", "rad", "theta_s", "theta_r - theta, measured (plus `sensor_noise_std`)"),

@@ -52,3 +52,22 @@ class InertialAxis:
     def acceleration(self) -> float:
         """qacc after the last forward pass (rad/s^2); tau / J for this plant."""
         return float(self.data.qacc[self._vadr])
+
+
+def replicated_model(single: mujoco.MjModel, n: int) -> mujoco.MjModel:
+    """n rotors like ``single``'s (its inertia, time step and integrator; no visuals) in one model:
+    the batched env's physics (``batched.InertialAxisBatch``). Each rotor is one hinge of its own
+    tree, so one ``mj_step`` of the n gives each rotor exactly the single model's step, bit for bit
+    (tests/envs/test_inertial_axis_batched.py), for about a fifth of n steps' cost (docs/benchmark.md,
+    *Vector envs*): MuJoCo's cost per step is mostly fixed, not per degree of freedom."""
+    body = mujoco.mj_name2id(single, mujoco.mjtObj.mjOBJ_BODY, "rotor")
+    inertia = " ".join(repr(float(v)) for v in single.body_inertia[body])
+    bodies = "".join(f'<body name="rotor{i}" pos="{i} 0 0"><joint name="theta{i}" type="hinge" axis="0 0 1"/>'
+                     f'<inertial pos="0 0 0" mass="1" diaginertia="{inertia}"/></body>' for i in range(n))
+    motors = "".join(f'<motor name="tau{i}" joint="theta{i}"/>' for i in range(n))
+    integrator = mujoco.mjtIntegrator(single.opt.integrator).name.removeprefix("mjINT_")
+    xml = (f'<mujoco><option gravity="0 0 0" integrator="{integrator}"/>'
+           f"<worldbody>{bodies}</worldbody><actuator>{motors}</actuator></mujoco>")
+    model = mujoco.MjModel.from_xml_string(xml)
+    model.opt.timestep = single.opt.timestep
+    return model

@@ -1,0 +1,274 @@
+"""Batched scenarios: one step of N envs of a scenario computed with numpy on arrays of N (issue 16,
+item 3), for the native vector env (``core.vector``).
+
+A batch of the vector env is N env objects. Stepped one by one, each pays Python's cost of its
+controller, reward, observation and info; a scenario with a ``batched`` class (its dotted name on
+the env class) has that work done once for the N envs instead, on arrays:
+
+* the command from the action (the base's ``command_from_action``: clip, scale, add, saturate);
+* the scenario's physics, its classical command, reward terms, termination, observation and cost
+  terms (the ``_batch_*`` hooks a subclass writes, the array forms of the env's ``_scenario_*``);
+* the infos, built as Gymnasium's dict of arrays directly.
+
+Bit for bit. Env i of the batch gives exactly the single env's trajectory for its seed, every
+field of every step (tests/core/test_batched.py and each scenario's batched test hold it). The
+hooks use the same IEEE operations in the same order as the env's own (element-wise numpy on
+arrays of N is the per-entry arithmetic; a sum of a few terms is written out left to right, as
+the env computes it), and calls whose rounding depends on the array's shape (a BLAS product over
+several channels) are made per env on the env's own arrays.
+
+The env objects hold the state between steps. The batch copies it into its arrays when it is built
+(``_gather``) and back into the env objects (``_scatter``) before anything reads them: an episode's
+end (the env's own ``_step_tail`` then finishes that step: cost, info, metrics, so the two cannot
+differ), a divergence, a reset, ``call``/``get_attr``/``set_attr``/``render``. The vector env builds
+a new batch after anything that could change an env. Keywords a batched scenario does not cover
+(``unsupported``) step env by env, as before.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from fo_envs.core.contract import Keywords
+from fo_envs.core.controlled_env import ControlledEnv
+
+
+def batched_class(env_class: type[ControlledEnv], keywords: Keywords) -> type[BatchedScenario] | None:
+    """The scenario's batched class for these keywords, or None (no batched class, or keywords it
+    does not cover: the batch then steps env by env)."""
+    name = getattr(env_class, "batched", None)
+    if name is None:
+        return None
+    module, _, attr = name.partition(":")
+    cls = getattr(importlib.import_module(module), attr)
+    return None if cls.unsupported(keywords) is not None else cls
+
+
+class BatchedScenario:
+    """N envs of one scenario, one class and the same keywords, stepped together.
+
+    A subclass writes the array forms of its scenario's hooks (``_batch_*``) and the copies of its
+    state between the env objects and its arrays (``_gather``, ``_scatter``)."""
+
+    @classmethod
+    def unsupported(cls, kw: Keywords) -> str | None:
+        """Why these keywords step env by env (None: the batch covers them). The base covers no
+        ``action_delay`` and no per-physics-step metrics; a subclass adds its own."""
+        if kw.action_delay:
+            return "action_delay > 0"
+        if kw.get("metrics_every_substep"):
+            return "metrics_every_substep"
+        return None
+
+    def __init__(self, envs: Sequence[ControlledEnv]):
+        self.envs = list(envs)
+        self.n = n = len(self.envs)
+        e0 = self.envs[0]
+        self.residual = e0.action_mode == "residual"
+        self.scale = np.stack([e.residual_scale if self.residual else e.command_scale for e in self.envs])
+        self.limit = None if e0.command_limit is None else np.stack([e.command_limit for e in self.envs])
+        self.obs_scale = np.stack([e._obs_scale for e in self.envs])
+        self.control_dt = e0.control_dt
+        self.n_steps = np.array([e.n_steps for e in self.envs])
+        self.step_count = np.zeros(n, dtype=np.int64)
+        m = len(e0.command_names)
+        self.classical = np.zeros((n, m))
+        self.applied = np.zeros((n, m))
+        self.cost_total = np.zeros(n)
+        self.cost_sums: dict[str, np.ndarray] = {}
+        self.ready = np.zeros(n, dtype=bool)  # reset, and not ended since
+        for i in range(n):
+            self.gather(i)
+
+    # ---- state: env objects <-> arrays ------------------------------------------------
+    def gather(self, i: int) -> None:
+        """Env i's state (as its own step left it, or its reset) into the arrays."""
+        env = self.envs[i]
+        self.ready[i] = not env._needs_reset
+        self.step_count[i] = env._step_count
+        self.classical[i] = env.classical_command
+        self.applied[i] = env.applied_command
+        self.cost_total[i] = env._cost_total
+        for k in set(self.cost_sums) | set(env._cost_sums):
+            self.cost_sums.setdefault(k, np.zeros(self.n))[i] = env._cost_sums.get(k, 0.0)
+        if self.ready[i]:
+            self._gather(i)
+
+    def scatter(self, i: int) -> None:
+        """The arrays' state of env i back into env i."""
+        if not self.ready[i]:
+            return
+        env = self.envs[i]
+        env._step_count = int(self.step_count[i])
+        env.classical_command = self.classical[i].copy()
+        env.applied_command = self.applied[i].copy()
+        env._cost_total = float(self.cost_total[i])
+        # an env has a cost term's sum once it has stepped (every step gives the same terms)
+        env._cost_sums = {k: float(v[i]) for k, v in self.cost_sums.items()} if env._step_count else {}
+        self._scatter(i)
+
+    def scatter_all(self) -> None:
+        for i in range(self.n):
+            self.scatter(i)
+
+    # ---- one step of every env ----------------------------------------------------------
+    def step(self, actions):
+        """Step every env (each must be ready). Returns ``(obs, rewards, terminated, truncated,
+        infos)``: infos is the dict of arrays when no env ended (the usual step), else the list of
+        each env's own info dict (then every env was finished by its own ``_step_tail``)."""
+        if not self.ready.all():
+            i = int(np.flatnonzero(~self.ready)[0])
+            self.envs[i]._require_reset()  # raises its own error
+            raise RuntimeError(f"env {i} of the batch has ended its episode: reset it before stepping")
+        a = np.asarray(actions, dtype=float)
+        n, m = self.classical.shape
+        if a.shape != (n, m) or not np.isfinite(a).all():  # the env's own error for its row
+            bad = [i for i in range(n) if a[i].shape != (m,) or not np.isfinite(a[i]).all()]
+            self.envs[bad[0] if bad else 0].command_from_action(actions[bad[0] if bad else 0])
+        # ControlledEnv.command_from_action, element-wise: clip to [-1, 1], scale, add, saturate
+        x = np.clip(a, -1.0, 1.0)
+        u = self.classical + self.scale * x if self.residual else self.scale * x
+        if self.limit is not None:
+            u = np.clip(u, -self.limit, self.limit)
+        self.applied = u
+        act = self._batch_actuator_command(u)
+        problems = self._batch_advance(act)  # {env: cause} of a bad physics step
+        self.step_count += 1
+        for i in problems:  # the env's state as it was when its step went wrong
+            self.scatter(i)
+        self.classical = self._batch_classical_command()
+        terms = self._batch_reward_terms(act)
+        terminated = np.asarray(self._batch_terminated(), dtype=bool)
+        obs = (self._batch_obs_values() / self.obs_scale).astype(np.float32)
+        reward = np.zeros(n)  # Python's sum of the terms, left to right from 0
+        for values, present in terms.values():
+            reward = reward + (values if present is None else np.where(present, values, 0.0))
+        sane = (np.isfinite(reward) & np.isfinite(obs).all(axis=1) & np.isfinite(self.classical).all(axis=1))
+        truncated = ~terminated & (self.step_count >= self.n_steps)
+        if not problems and sane.all() and not (terminated | truncated).any():
+            return obs, reward, terminated, truncated, self._fast_infos(act, terms)
+        return self._finish_each(act, problems, terms, reward, terminated, obs, sane)
+
+    def _fast_infos(self, act: np.ndarray, terms: dict) -> dict:
+        """The step's infos as ``stack_infos`` of each env's info gives them, when no env ended."""
+        n = self.n
+        every = np.ones(n, dtype=np.bool_)
+        cost_terms = self._batch_cost_terms(act)
+        cost = np.zeros(n)  # float(sum(cost_terms.values())), left to right from 0
+        for k, v in cost_terms.items():
+            v = np.asarray(v, dtype=float)
+            cost = cost + v
+            self.cost_sums[k] = self.cost_sums.get(k, np.zeros(n)) + v
+        self.cost_total = self.cost_total + cost
+        reward_terms = {}
+        for k, (values, present) in terms.items():
+            if present is None:
+                reward_terms[k], reward_terms[f"_{k}"] = values, every
+            elif present.any():
+                reward_terms[k], reward_terms[f"_{k}"] = np.where(present, values, 0.0), present.copy()
+        infos = {"time": self.step_count * self.control_dt, "_time": every,
+                 "diverged": np.zeros(n, dtype=np.bool_), "_diverged": every,
+                 "reward_terms": reward_terms, "_reward_terms": every,
+                 "cost": cost, "_cost": every, "cost_terms": _with_masks(cost_terms, every),
+                 "_cost_terms": every}
+        for k, v in self._batch_info().items():
+            infos[k], infos[f"_{k}"] = v, every
+        return infos
+
+    def _finish_each(self, act, problems: dict, terms: dict, reward, terminated, obs, sane):
+        """A step in which some env ended: each env finishes it in its own ``_step_tail``."""
+        out_obs, infos = [], []
+        rewards = np.zeros(self.n)
+        term, trunc = np.zeros(self.n, dtype=bool), np.zeros(self.n, dtype=bool)
+        for i, env in enumerate(self.envs):
+            u = act[i].copy()
+            if i in problems:  # scattered before the controller ran
+                result = env._step_tail(u, problems[i], None, None, None, None)
+            else:
+                self.scatter(i)
+                t = {k: float(v[i]) for k, (v, present) in terms.items() if present is None or present[i]}
+                o = obs[i].copy()
+                cause = None if sane[i] else env._nonfinite_problem(o, t, env.classical_command)
+                if cause is None:
+                    result = env._step_tail(u, None, t, float(reward[i]), bool(terminated[i]), o)
+                else:
+                    result = env._step_tail(u, cause, None, None, None, None)
+            o, rewards[i], term[i], trunc[i], info = result
+            out_obs.append(o)
+            infos.append(info)
+            self.gather(i)
+            if term[i] or trunc[i]:
+                self.ready[i] = False  # until it is reset
+        return np.stack(out_obs), rewards, term, trunc, infos
+
+    # ---- the scenario's array hooks (the env's own, for N envs) -----------------------------
+    def _gather(self, i: int) -> None:
+        """Copy env i's scenario state (controller memory, measurement, physics if the batch has its
+        own model, metrics) into the arrays."""
+        raise NotImplementedError
+
+    def _scatter(self, i: int) -> None:
+        """Copy the arrays' scenario state of env i back into env i (the inverse of ``_gather``)."""
+        raise NotImplementedError
+
+    def _batch_actuator_command(self, u: np.ndarray) -> np.ndarray:
+        """``_actuator_command`` of each row. Default: the identity."""
+        return u
+
+    def _batch_advance(self, act: np.ndarray) -> dict[int, str]:
+        """``_advance_physics`` of each env with its metrics sample; return {env: cause} for each env
+        whose physics went wrong (the base's checks: MuJoCo's warnings, a non-finite state or input).
+        Default: the base's ``_advance_physics`` (the metrics sample at t_k, then the command held
+        over the period) of each env's own MuJoCo model, the samples through ``_batch_record``."""
+        self._batch_record(act, self.step_count * self.control_dt)
+        problems = {}
+        for i, env in enumerate(self.envs):
+            before = env._warning_number.tolist()
+            env._ctrl[:] = act[i]
+            mujoco.mj_step(env.mj_model, env.mj_data, nstep=env.n_substeps)
+            cause = None
+            if env._warning_number.tolist() != before:
+                cause = env._warning_problem(np.array(before)[env._DIVERGENCE_WARNINGS])
+            if cause is None and not env._state_fine():
+                cause = env._state_problem()
+            if cause is not None:
+                problems[i] = cause
+        return problems
+
+    def _batch_record(self, act: np.ndarray, t: np.ndarray) -> None:
+        """``_scenario_record`` of each env at its time ``t[i]``, before the physics step."""
+        raise NotImplementedError
+
+    def _batch_classical_command(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _batch_reward_terms(self, act: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray | None]]:
+        """{term: (values, present)}: ``present`` None when every env has the term, else the envs
+        whose ``_scenario_reward_terms`` give it (in the env's order of terms)."""
+        raise NotImplementedError
+
+    def _batch_terminated(self) -> np.ndarray:
+        return np.zeros(self.n, dtype=bool)
+
+    def _batch_obs_values(self) -> np.ndarray:
+        """The raw observation (``_scenario_obs_values`` in ``obs_fields`` order), shape (N, n_obs)."""
+        raise NotImplementedError
+
+    def _batch_cost_terms(self, act: np.ndarray) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    def _batch_info(self) -> dict[str, np.ndarray]:
+        """``_scenario_info`` of every env, as arrays of the dtypes ``stack_infos`` gives them."""
+        return {}
+
+
+def _with_masks(columns: dict[str, np.ndarray], mask: np.ndarray) -> dict:
+    out = {}
+    for k, v in columns.items():
+        out[k], out[f"_{k}"] = np.asarray(v, dtype=float), mask
+    return out
+

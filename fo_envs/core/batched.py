@@ -153,31 +153,29 @@ class BatchedScenario:
             return obs, reward, terminated, truncated, self._fast_infos(act, terms)
         return self._finish_each(act, problems, terms, reward, terminated, obs, sane)
 
-    def _fast_infos(self, act: np.ndarray, terms: dict) -> dict:
-        """The step's infos as ``stack_infos`` of each env's info gives them, when no env ended."""
+    def _fast_infos(self, act: np.ndarray, terms: dict) -> ColumnInfos:
+        """The step's infos, when no env ended, as the columns of what ``stack_infos`` of each env's
+        info gives (every mask all True but an optional reward term's)."""
         n = self.n
-        every = np.ones(n, dtype=np.bool_)
         cost_terms = self._batch_cost_terms(act)
         cost = np.zeros(n)  # float(sum(cost_terms.values())), left to right from 0
-        for k, v in cost_terms.items():
-            v = np.asarray(v, dtype=float)
-            cost = cost + v
-            self.cost_sums[k] = self.cost_sums.get(k, np.zeros(n)) + v
-        self.cost_total = self.cost_total + cost
-        reward_terms = {}
+        leaves = [(("time",), self.step_count * self.control_dt),
+                  (("diverged",), np.zeros(n, dtype=np.bool_))]
         for k, (values, present) in terms.items():
             if present is None:
-                reward_terms[k], reward_terms[f"_{k}"] = values, every
+                leaves.append((("reward_terms", k), values))
             elif present.any():
-                reward_terms[k], reward_terms[f"_{k}"] = np.where(present, values, 0.0), present.copy()
-        infos = {"time": self.step_count * self.control_dt, "_time": every,
-                 "diverged": np.zeros(n, dtype=np.bool_), "_diverged": every,
-                 "reward_terms": reward_terms, "_reward_terms": every,
-                 "cost": cost, "_cost": every, "cost_terms": _with_masks(cost_terms, every),
-                 "_cost_terms": every}
-        for k, v in self._batch_info().items():
-            infos[k], infos[f"_{k}"] = v, every
-        return infos
+                leaves += [(("reward_terms", k), np.where(present, values, 0.0)),
+                           (("reward_terms", f"_{k}"), present.copy())]
+        leaves.append((("cost",), cost))
+        for k, v in cost_terms.items():
+            v = np.asarray(v, dtype=float)
+            cost += v  # in place: the leaf above is this sum
+            self.cost_sums[k] = self.cost_sums.get(k, np.zeros(n)) + v
+            leaves.append((("cost_terms", k), v))
+        self.cost_total = self.cost_total + cost
+        leaves += [((k,), v) for k, v in self._batch_info().items()]
+        return ColumnInfos(n, leaves)
 
     def _finish_each(self, act, problems: dict, terms: dict, reward, terminated, obs, sane):
         """A step in which some env ended: each env finishes it in its own ``_step_tail``."""
@@ -266,9 +264,56 @@ class BatchedScenario:
         return {}
 
 
-def _with_masks(columns: dict[str, np.ndarray], mask: np.ndarray) -> dict:
-    out = {}
-    for k, v in columns.items():
-        out[k], out[f"_{k}"] = np.asarray(v, dtype=float), mask
-    return out
+class ColumnInfos:
+    """A batch's infos of a step in which no env ended: Gymnasium's dict of arrays as its leaves (each
+    a key path and an array of a row per env), every ``_key`` mask all True unless a leaf ``_key``
+    gives it. The native vector env joins the batches' leaves and builds the dict once
+    (``to_dict``); through a pipe the leaves travel as one stacked array per dtype and shape.
+    Measured on the inertial axis's batches of 8: pickling, loading and merging the dicts of ~30
+    small arrays cost ~250 us a step, against a batch's step of ~350 us."""
 
+    __slots__ = ("n", "paths", "arrays")
+
+    def __init__(self, n: int, leaves: list[tuple[tuple[str, ...], np.ndarray]]):
+        self.n = n
+        self.paths = tuple(p for p, _ in leaves)
+        self.arrays = [a for _, a in leaves]
+
+    def __getstate__(self):
+        members: dict[tuple, list] = {}
+        index = []
+        for a in self.arrays:
+            group = members.setdefault((a.dtype.str, a.shape[1:]), [])
+            index.append(((a.dtype.str, a.shape[1:]), len(group)))
+            group.append(a)
+        return self.n, self.paths, index, {k: np.stack(v) for k, v in members.items()}
+
+    def __setstate__(self, state):
+        self.n, self.paths, index, groups = state
+        self.arrays = [groups[k][j] for k, j in index]
+
+    @classmethod
+    def join(cls, parts: list[ColumnInfos]) -> ColumnInfos | None:
+        """The infos of the batches side by side (None if their leaves differ)."""
+        first = parts[0]
+        if any(p.paths != first.paths for p in parts[1:]):
+            return None
+        out = cls.__new__(cls)
+        out.n, out.paths = sum(p.n for p in parts), first.paths
+        out.arrays = [np.concatenate(column) for column in zip(*(p.arrays for p in parts), strict=True)]
+        return out
+
+    def to_dict(self) -> dict:
+        ones = np.ones(self.n, dtype=np.bool_)
+        out = {}
+        for path, a in zip(self.paths, self.arrays, strict=True):
+            node = out
+            for name in path[:-1]:
+                if name not in node:
+                    node[name], node[f"_{name}"] = {}, ones.copy()
+                node = node[name]
+            last = path[-1]
+            node[last] = a
+            if last[0] != "_":  # an explicit mask (its leaf follows the value's) replaces this one
+                node[f"_{last}"] = ones.copy()
+        return out

@@ -130,10 +130,11 @@ class BatchedScenario:
             bad = [i for i in range(n) if a[i].shape != (m,) or not np.isfinite(a[i]).all()]
             self.envs[bad[0] if bad else 0].command_from_action(actions[bad[0] if bad else 0])
         # ControlledEnv.command_from_action, element-wise: clip to [-1, 1], scale, add, saturate
-        x = np.clip(a, -1.0, 1.0)
+        # np.clip's bits (NaN kept, -0.0 kept) at a third of its cost on these small arrays
+        x = np.minimum(np.maximum(a, -1.0), 1.0)
         u = self.classical + self.scale * x if self.residual else self.scale * x
         if self.limit is not None:
-            u = np.clip(u, -self.limit, self.limit)
+            u = np.minimum(np.maximum(u, -self.limit), self.limit)
         self.applied = u
         act = self._batch_actuator_command(u)
         problems = self._batch_advance(act)  # {env: cause} of a bad physics step
@@ -147,7 +148,12 @@ class BatchedScenario:
         reward = np.zeros(n)  # Python's sum of the terms, left to right from 0
         for values, present in terms.values():
             reward = reward + (values if present is None else np.where(present, values, 0.0))
-        sane = (np.isfinite(reward) & np.isfinite(obs).all(axis=1) & np.isfinite(self.classical).all(axis=1))
+        # a finite sum has only finite entries (a non-finite one may be an overflow: then row by row)
+        if np.isfinite(reward.sum() + obs.sum(dtype=float) + self.classical.sum()):
+            sane = np.ones(n, dtype=bool)
+        else:
+            sane = (np.isfinite(reward) & np.isfinite(obs).all(axis=1)
+                    & np.isfinite(self.classical).all(axis=1))
         truncated = ~terminated & (self.step_count >= self.n_steps)
         if not problems and sane.all() and not (terminated | truncated).any():
             return obs, reward, terminated, truncated, self._fast_infos(act, terms)

@@ -38,7 +38,10 @@ class InertialAxisBatch(BatchedScenario):
         col = lambda name: np.array([getattr(e, name) for e in envs])  # noqa: E731
         self.theta_scale, self.wn, self.tau_max = col("theta_scale"), col("wn"), col("tau_max")
         self.max_tracking_error, self.duration = col("max_tracking_error"), col("duration")
-        self.effort_weight, self.noise_std = col("effort_weight"), col("sensor_noise_std")
+        self.effort_weight = col("effort_weight")
+        self.noisy = any(e.sensor_noise_std > 0 for e in envs)
+        self.rows = np.arange(n)
+        self.obs = np.empty((n, len(e0.obs_fields)))
         c0 = e0.controller
         self.kp, self.kd, self.khd = (np.array([getattr(e.controller, k)[0] for e in envs])
                                       for k in ("kp", "kd", "khd"))
@@ -86,9 +89,8 @@ class InertialAxisBatch(BatchedScenario):
 
     # ---- the hooks ----------------------------------------------------------------------
     def _batch_record(self, act, t):  # _scenario_record: e = theta_r - theta, before the step
-        rows = np.arange(self.n)
-        self.rec_e[rows, self.step_count] = self.theta_r - self.data.qpos
-        self.rec_u[rows, self.step_count] = act[:, 0]
+        self.rec_e[self.rows, self.step_count] = self.theta_r - self.data.qpos
+        self.rec_u[self.rows, self.step_count] = act[:, 0]
 
     def _batch_advance(self, act):
         self._batch_record(act, None)
@@ -103,7 +105,7 @@ class InertialAxisBatch(BatchedScenario):
 
     def _batch_classical_command(self):  # _scenario_classical_command, then PDDController.command
         theta = self.data.qpos.copy()
-        if self.noise_std.any():
+        if self.noisy:
             for i, env in enumerate(self.envs):
                 if env.sensor_noise_std > 0:
                     theta[i] += float(env.np_random.normal(0.0, env.sensor_noise_std))
@@ -117,7 +119,8 @@ class InertialAxisBatch(BatchedScenario):
         self.d = (e - self.e_prev) / self.envs[0].controller.dt
         self.e_prev = e
         self.unsat = self.kp * e + self.kd * self.d + self.khd * half
-        return np.clip(self.unsat, -self.tau_max, self.tau_max)[:, None]
+        # floats.clip per channel, as the controller saturates (np.clip's bits)
+        return np.minimum(np.maximum(self.unsat, -self.tau_max), self.tau_max)[:, None]
 
     def _true_error(self):
         return self.theta_r - self.data.qpos
@@ -137,9 +140,11 @@ class InertialAxisBatch(BatchedScenario):
         return np.abs(self._true_error()) > self.max_tracking_error
 
     def _batch_obs_values(self):
-        t = self.step_count * self.control_dt
-        return np.stack([self.measured, self.d, self.half, self.data.qpos, self.data.qvel, self.theta_r,
-                         self.classical[:, 0], t / self.duration], axis=1)
+        out = self.obs  # obs_fields' order; the base divides it into a new array
+        out[:, 0], out[:, 1], out[:, 2], out[:, 3] = self.measured, self.d, self.half, self.data.qpos
+        out[:, 4], out[:, 5], out[:, 6] = self.data.qvel, self.theta_r, self.classical[:, 0]
+        out[:, 7] = self.step_count * self.control_dt / self.duration
+        return out
 
     def _batch_cost_terms(self, act):
         e = self._true_error()

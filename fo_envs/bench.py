@@ -63,8 +63,9 @@ def _time_vector(venv, batch_steps: int) -> float:
 
 def measure_vector(env_id: str = DEFAULT_ENV, num_envs: int = 16, steps: int = 3000) -> dict[str, float]:
     """Time the native vector env of ``num_envs`` against one env, ``steps`` env steps each; returns
-    ``{"num_envs", "workers", "env_steps_per_s", "vector_env_steps_per_s",
-    "vector_one_worker_env_steps_per_s", "speedup", "speedup_one_worker"}``."""
+    ``{"num_envs", "workers", "batched", "env_steps_per_s", "vector_env_steps_per_s",
+    "vector_one_worker_env_steps_per_s", "speedup", "speedup_one_worker"}``; ``batched``: whether
+    the scenario's batched class steps its batches (``core.batched``), else env by env."""
     steps = _check_steps(steps)
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -87,9 +88,11 @@ def measure_vector(env_id: str = DEFAULT_ENV, num_envs: int = 16, steps: int = 3
             venv.reset(seed=0)
             rates[key] = num_envs * batch_steps / _time_vector(venv, batch_steps)
             rates[key + "_workers"] = venv.unwrapped.workers
+            rates["batched"] = venv.unwrapped.batched is not None
         finally:
             venv.close()
-    return {"num_envs": num_envs, "workers": rates["vector_workers"], "env_steps_per_s": single_rate,
+    return {"num_envs": num_envs, "workers": rates["vector_workers"], "batched": rates["batched"],
+            "env_steps_per_s": single_rate,
             "vector_env_steps_per_s": rates["vector"],
             "vector_one_worker_env_steps_per_s": rates["one_worker"],
             "speedup": rates["vector"] / single_rate, "speedup_one_worker": rates["one_worker"] / single_rate}
@@ -109,9 +112,10 @@ def format_vector_table(rows: list[dict], steps: int) -> str:
     """The Markdown table of ``run_vector``'s rows."""
     lines = [f"native vector env (gym.make_vec) against one gym.make env, {steps} steps of every env "
              "(residual, zero action), one run:", "",
-             "| env | N | one env steps/s | vector env steps/s | speedup | in one process: steps/s "
-             "| speedup |", "|---|---|---|---|---|---|---|"]
-    lines += [f"| {r['env']} | {r['num_envs']} | {r['env_steps_per_s']:,.0f} "
+             "| env | N | batched | one env steps/s | vector env steps/s | speedup | in one process: steps/s "
+             "| speedup |", "|---|---|---|---|---|---|---|---|"]
+    lines += [f"| {r['env']} | {r['num_envs']} | {'yes' if r['batched'] else 'no'} "
+              f"| {r['env_steps_per_s']:,.0f} "
               f"| {r['vector_env_steps_per_s']:,.0f} ({r['workers']} workers) | {r['speedup']:.2f}x "
               f"| {r['vector_one_worker_env_steps_per_s']:,.0f} | {r['speedup_one_worker']:.2f}x |"
               for r in rows]

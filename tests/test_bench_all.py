@@ -66,7 +66,7 @@ def test_cli_refuses_an_env_id_with_all(capsys):
     assert "give an ENV_ID or --all, not both" in capsys.readouterr().err
 
 
-VECTOR_KEYS = {"env", "num_envs", "workers", "env_steps_per_s", "vector_env_steps_per_s",
+VECTOR_KEYS = {"env", "num_envs", "workers", "batched", "env_steps_per_s", "vector_env_steps_per_s",
                "vector_one_worker_env_steps_per_s", "speedup", "speedup_one_worker"}
 
 

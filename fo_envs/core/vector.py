@@ -376,6 +376,13 @@ class ControlledVectorEnv(VectorEnv):
         self.metadata = {**local.metadata, "autoreset_mode": mode}
         self.render_mode = local.render_mode
 
+    @property
+    def batched(self) -> str | None:
+        """The name of the scenario's batched class stepping the batches (``core.batched``), or None
+        (they step env by env: the scenario has none, or does not cover these keywords)."""
+        cls = self._batches[0].venv.batched if self._batches else None
+        return None if cls is None else cls.__name__
+
     def _request(self, command: str, per_batch_args: list[tuple] | None = None, only=None) -> dict:
         """Send ``command`` (with ``per_batch_args[w]``) to every batch (or those in ``only``): the
         workers first, then batch 0 runs here while they work; returns {batch: its answer}."""

@@ -152,6 +152,7 @@ class VacuumGripperGraspEnv(ControlledEnv):
     """
 
     controllers = ("mvf_shortest",)
+    batched = "fo_envs.envs.vacuum.batched:VacuumGripperGraspBatch"
     default_controller = "mvf_shortest"
     command_names = ("alpha", "fv")
     obs_fields = (

@@ -153,6 +153,7 @@ class ScaraIsoPathEnv(ControlledEnv):
     """
 
     controllers = PDD_CONTROLLERS
+    batched = "fo_envs.envs.rrpr.batched:ScaraIsoPathBatch"
     default_controller = "pdd"
     command_names = ("tau_1", "tau_2", "tau_3", "tau_4")
     obs_fields = (

@@ -327,6 +327,7 @@ class CableAnkleRehabEnv(ControlledEnv):
     """
 
     controllers = ("pid",)
+    batched = "fo_envs.envs.ankle.batched:CableAnkleRehabBatch"
     default_controller = "pid"
     command_names = ("ldot_1", "ldot_2", "ldot_3", "ldot_4")
     obs_fields = (

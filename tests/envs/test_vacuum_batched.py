@@ -12,6 +12,8 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from fo_envs.core.batched import batched_class
 from fo_envs.envs.vacuum.batched import VacuumGripperGraspBatch
 from fo_envs.envs.vacuum.env import VacuumGripperGraspEnv
+from fo_envs.envs.vacuum.mvf import equilibrium_rhs
+from fo_envs.envs.vacuum.trajectory import planar_state_loads
 from fo_envs.registry import register_all
 from tests.core.test_vector import _assert_infos_equal
 
@@ -162,6 +164,32 @@ def test_force_law_on_arrays_is_the_sims_own():
             h = list(sim._tang_hist)
             assert batch.hist[i, batch.hist_len - len(h):].tolist() == h
     assert not batch.sealed.all(), "the random poses should break seals"
+
+
+def test_mvf_data_on_arrays_is_the_envs_own():
+    """The right-hand sides the batch hands each env's MVF problem (``_rhs``) are the bytes of the
+    env's own ``planar_state_loads`` then ``equilibrium_rhs`` (the problem's cache is keyed by them),
+    for the nominal problem and the object really carried (task="benchmark": its mass drawn), at
+    random states and at rest (zeros, and negative zeros)."""
+    envs = [VacuumGripperGraspEnv(task="benchmark", case=case) for case in ("box", "trapezoid", "box")]
+    for i, env in enumerate(envs):
+        env.reset(seed=i)
+    batch = VacuumGripperGraspBatch(envs)
+    assert all(p is not e.problem for p, e in zip(batch.mvf_problems["object"], envs, strict=True))
+    rng = np.random.default_rng(1)
+    for k in range(300):
+        size = batch.n
+        th, w, a = rng.uniform(-3, 3, size), rng.normal(0, 5, size), rng.normal(0, 50, size)
+        if k % 3 == 0:
+            w[rng.random(size) < 0.5], a[rng.random(size) < 0.5] = 0.0, -0.0
+        batch.qpos0[:], batch.qvel0[:] = th, w
+        batch._state_loads()
+        for which in ("nominal", "object"):
+            b = batch._rhs(a, which)
+            for i, problem in enumerate(batch.mvf_problems[which]):
+                loads = planar_state_loads(float(th[i]), float(w[i]), float(a[i]), envs[i].radius)
+                ref = equilibrium_rhs(problem.grasp, *loads, problem.torque_sign)
+                assert b[i].tobytes() == ref.tobytes(), (k, which, i)
 
 
 def test_keywords_it_does_not_cover_step_env_by_env():

@@ -32,6 +32,7 @@ import numpy as np
 from fo_envs.core.batched import BatchedScenario
 from fo_envs.core.floats import square_as_pow
 from fo_envs.envs.vacuum.env import VacuumMeasurement
+from fo_envs.envs.vacuum.mvf import GRAVITY
 
 
 class VacuumGripperGraspBatch(BatchedScenario):
@@ -89,6 +90,15 @@ class VacuumGripperGraspBatch(BatchedScenario):
         self.theta_f = np.zeros(n)
         self.samples = np.zeros((n, int(max(e.n_steps for e in envs)), 5))  # the env's ``samples``
         self._problems: dict[int, str] = {}  # the envs whose physics went wrong this step
+        self.radius = col("radius")
+        # planar_state_loads's terms of the joint state (-sin, -cos, w ** 2): once per state
+        self.neg_sin, self.neg_cos, self.w2 = np.zeros(n), np.zeros(n), np.zeros(n)
+        # the MVF problems (the controller's nominal one, the object really carried) and their data
+        self.mvf_problems = {"nominal": [None] * n, "object": [None] * n}
+        self.mvf_data = {w: (np.zeros((n, 3, 3)), np.zeros(n), np.zeros(n)) for w in self.mvf_problems}
+        # the controller's law (MVFShortestTimeController, one leg) and its PD, per env
+        self.law = {k: np.zeros(n) for k in ("t_start", "end", "duration", "t1", "t2", "alpha_a", "alpha_d",
+                                              "theta_i", "theta_f", "kp", "kd", "fv")}
         super().__init__(envs)
 
     # ---- state ------------------------------------------------------------------------
@@ -111,7 +121,19 @@ class VacuumGripperGraspBatch(BatchedScenario):
         self.theta_f[i] = env.theta_f  # task="benchmark" draws it per episode
         if env.samples:
             self.samples[i, :len(env.samples)] = env.samples
+        for which, problem in (("nominal", env.problem), ("object", env.object_problem)):
+            self.mvf_problems[which][i] = problem
+            inertia, mass, sign = self.mvf_data[which]
+            inertia[i], mass[i], sign[i] = problem.grasp.inertia, problem.grasp.mass, problem.torque_sign
+        c = env.controller  # task="benchmark" replans it per episode
+        leg = c.legs[0]
+        for k, v in (("t_start", leg.t_start), ("end", leg.t_start + leg.duration),
+                     ("duration", leg.duration), ("t1", leg.t1), ("t2", leg.t2), ("alpha_a", leg.alpha_a),
+                     ("alpha_d", leg.alpha_d), ("theta_i", leg.theta_i), ("theta_f", leg.theta_f),
+                     ("kp", c.kp), ("kd", c.kd), ("fv", c.capacity)):
+            self.law[k][i] = v
         self._read(i)
+        self._state_loads(i)
 
     def _scatter(self, i):
         env = self.envs[i]
@@ -139,6 +161,58 @@ class VacuumGripperGraspBatch(BatchedScenario):
         for i, (xm, xp, xi, qp, qv) in enumerate(self.views):
             xmat[i], xpos[i], xipos[i] = xm, xp, xi
             qpos0[i], qvel0[i] = qp[0], qv[0]
+
+    def _state_loads(self, rows=None):
+        """planar_state_loads's terms of the joint state now, of every env (or the envs ``rows``):
+        -sin(theta), -cos(theta) (NumPy's sin of each float, as the env's, entry by entry) and w ** 2
+        (Python's pow)."""
+        rows = np.arange(self.n) if rows is None else np.atleast_1d(rows)
+        th = self.qpos0[rows].tolist()
+        self.neg_sin[rows] = [-np.sin(v) for v in th]
+        self.neg_cos[rows] = [-np.cos(v) for v in th]
+        self.w2[rows] = square_as_pow(self.qvel0[rows])
+
+    def _rhs(self, alpha, which):
+        """The right-hand side of eqs. 9-10 (N, 6) that ``VacuumGripperGraspEnv._mvf(alpha, problem)``
+        solves for, at the joint state now, for the nominal problem or the object's:
+        ``planar_state_loads`` then ``equilibrium_rhs``, element-wise the same operations (the zeros
+        of the loads' vectors multiplied as the env's are, for the signs of zeros), ``i_g @ v`` a
+        stacked gemv per env as the env's own."""
+        inertia, mass, sign = self.mvf_data[which]
+        n, w = self.n, self.qvel0
+        b = np.empty((n, 6))
+        # accel - gravity: [a r, w^2 r, 0] - GRAVITY [-sin, -cos, 0]; times the mass
+        b[:, 0] = mass * (alpha * self.radius - GRAVITY * self.neg_sin)
+        b[:, 1] = mass * (self.w2 * self.radius - GRAVITY * self.neg_cos)
+        b[:, 2] = mass * (0.0 - GRAVITY * 0.0)
+        v = np.zeros((n, 3, 1))
+        v[:, 2, 0] = alpha
+        i_alpha = (inertia @ v)[:, :, 0]
+        v[:, 2, 0] = w
+        i_omega = (inertia @ v)[:, :, 0]
+        # torque = i_g alpha + cross3(omega, i_g omega), omega = [0, 0, w]
+        b[:, 3] = i_alpha[:, 0] + (0.0 * i_omega[:, 2] - w * i_omega[:, 1])
+        b[:, 4] = i_alpha[:, 1] + (w * i_omega[:, 0] - 0.0 * i_omega[:, 2])
+        b[:, 5] = i_alpha[:, 2] + (0.0 * i_omega[:, 1] - 0.0 * i_omega[:, 0])
+        b[:, 3:] *= sign[:, None]
+        return b
+
+    def _mvfs(self, alpha, which, skip=()):
+        """``VacuumGripperGraspEnv._mvf(alpha, problem)`` of every env (``_rhs``), each by its own
+        problem: its last solve's answer when the data are the same bits (``MVFProblem.solve_rhs``'s
+        cache, read directly: the env's many asks at one state cost no wrapper), else its ``solve_rhs``."""
+        b = self._rhs(alpha, which)
+        out = np.empty(self.n)
+        for i, (problem, row) in enumerate(zip(self.mvf_problems[which], b, strict=True)):
+            if i in skip:  # a diverged env's: not asked for
+                out[i] = np.nan
+                continue
+            last = problem._last
+            if last is not None and last[0] == row.tobytes():
+                out[i] = last[1].fv
+            else:
+                out[i] = problem.solve_rhs(row.copy()).fv
+        return out
 
     # ---- the simulation's control period (VacuumGripperSim.advance, planar) -------------------
     def _cup_offsets(self):
@@ -192,10 +266,10 @@ class VacuumGripperGraspBatch(BatchedScenario):
         n, dt, envs = self.n, self.dt, self.envs
         fv = np.clip(act[:, 1], 0.0, self.capacity)  # _vacuum
         alpha = act[:, 0].copy()  # the action's alpha drives the hinge
-        alpha_l, fv_l = alpha.tolist(), fv.tolist()
+        fv_l = fv.tolist()
         t0 = self.step_count * self.control_dt
         e0 = self.theta_f - self.qpos0  # _error, at the period's start
-        mvf_start = [env._mvf(a, env.object_problem) for env, a in zip(envs, alpha_l, strict=True)]
+        mvf_start = self._mvfs(alpha, "object")
         before = [env._warning_number.tolist() for env in envs]
         # VacuumGripperSim.advance: fv = max(float(fv), 0.0); theta_d integrates the held alpha exactly
         fv = np.where(0.0 > fv, 0.0, fv)
@@ -212,16 +286,18 @@ class VacuumGripperGraspBatch(BatchedScenario):
             self._read_all()
             self.theta_d = self.theta_d + self.omega_d * dt + th_acc
             self.omega_d = self.omega_d + om_inc
-            t_next = t0 + i * dt + dt
+            # the slip's onset and the loss, at t0 + i dt + dt (computed only when some env needs it)
             onset = (self.slip_rate > self.slip_speed) | (self.n_sealed < self.k)
             if onset.any():
-                self.onset_time = np.where(onset & ~np.isfinite(self.onset_time), t_next, self.onset_time)
+                self.onset_time = np.where(onset & ~np.isfinite(self.onset_time), t0 + i * dt + dt,
+                                           self.onset_time)
             lost = (self.slip > self.slip_limit) | (self.n_sealed == 0)
             if lost.any():
-                self.lost_time = np.where(lost & ~np.isfinite(self.lost_time), t_next, self.lost_time)
+                self.lost_time = np.where(lost & ~np.isfinite(self.lost_time), t0 + i * dt + dt,
+                                          self.lost_time)
         # the MVF at the period's end; the sample keeps the larger end (Python's max, a NaN kept first)
-        mvf_end = np.array([env._mvf(a, env.object_problem) for env, a in zip(envs, alpha_l, strict=True)])
-        mvf_start = np.array(mvf_start)
+        self._state_loads()
+        mvf_end = self._mvfs(alpha, "object")
         rows = np.arange(n)
         k = self.step_count
         self.samples[rows, k] = np.stack([t0, e0, alpha, np.array(fv_l),
@@ -242,19 +318,24 @@ class VacuumGripperGraspBatch(BatchedScenario):
         pass
 
     # ---- the hooks ----------------------------------------------------------------------
-    def _batch_classical_command(self):  # _scenario_classical_command (planar)
-        t = self.step_count * self.control_dt
-        alpha, fv = np.zeros(self.n), np.zeros(self.n)
-        mvf = np.zeros(self.n)
-        for i, env in enumerate(self.envs):
-            if i in self._problems:  # ended by its divergence (scattered): no controller, no draw
-                continue
-            q = env._measure()[0] if self.noise_std[i] > 0 else self.qpos0[i]
-            a, f = env.controller.command(float(t[i]), float(q), float(self.qvel0[i]))
-            self.meas_q[i], alpha[i], fv[i] = q, a, f
-            mvf[i] = env._mvf(alpha[i : i + 1])
-        self.meas_alpha, self.meas_mvf = alpha, mvf
-        return np.stack([alpha, fv], axis=1)
+    def _batch_classical_command(self):
+        """``_scenario_classical_command`` (planar): the measured angle, ``MVFShortestTimeController.
+        command`` (the law's alpha while its leg runs, else the PD on the target) and the nominal MVF."""
+        t = self.step_count * self.control_dt  # env.time
+        q = self.qpos0.copy()  # _measure: the env's own draw where it has noise
+        for i in np.flatnonzero(self.noise_std > 0):
+            if i not in self._problems:  # ended by its divergence (scattered): no controller, no draw
+                q[i] = self.envs[i]._measure()[0]
+        c = self.law
+        running = (c["t_start"] - 1e-9 <= t) & (t < c["end"] - 1e-9)
+        tau = t - c["t_start"] + 1e-12  # PiecewiseAccelerationLaw.alpha(t, "right")
+        law = np.where((tau < 0) | (tau >= c["duration"]), 0.0,
+                       np.where(tau < c["t1"], c["alpha_a"], np.where(tau < c["t2"], 0.0, c["alpha_d"])))
+        target = np.where(t >= c["end"] - 1e-9, c["theta_f"], c["theta_i"])
+        alpha = np.where(running, law, c["kp"] * (target - q) - c["kd"] * self.qvel0)
+        self.meas_q, self.meas_alpha = q, alpha
+        self.meas_mvf = self._mvfs(alpha, "nominal", skip=self._problems)
+        return np.stack([alpha, c["fv"]], axis=1)
 
     def _lost(self):
         return np.isfinite(self.lost_time)

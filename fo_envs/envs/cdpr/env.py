@@ -166,6 +166,7 @@ class CableFailureRecoveryEnv(ControlledEnv):
 
     controllers = CONTROLLERS
     default_controller = "nmpc"
+    batched = "fo_envs.envs.cdpr.batched:CableFailureRecoveryBatch"
     command_names = ("f_D1", "f_D2", "f_D3", "f_D4")
     obs_fields = (
         ObsField("x", "m", "0.5 m", "platform position r_p minus the start pose, as measured"),

@@ -1,0 +1,459 @@
+"""CableFailureRecovery-v0 for N envs at once (``core.batched``): the native vector env's batches.
+
+The array forms of ``CableFailureRecoveryEnv``'s hooks, each the same arithmetic in the same order (the
+comments name the hook). What stays per env:
+
+* MuJoCo: each env keeps its model and data (the drums' dry friction is a constraint, and a crash a
+  contact: one combined model would not step each env bit for bit). The physics is
+  ``_advance_physics``'s: the cable law at every physics step, then ``mj_step`` of the env's own model.
+  The law runs on arrays of N (``_cable_law``) in batches of ``vector_law_from`` envs or more; in
+  smaller ones each env's law in plain floats (``_forces_scalar`` written out, ``_advance_scalar``) is
+  the faster: NumPy's cost per call on (N, 4) arrays is about that of the plain-float law of 8 envs.
+  Both give the bits of ``CableRobot.advance`` (tests/envs/test_cdpr_batched.py).
+* The robot's dead-time queue, broken cables and crash flag, ``crash_time``, the episode log, the
+  NMPC (one QP per env and step, DAQP's own solve, by ``EmergencyNmpc.command``) and its solve times
+  are kept on the env objects, as the env keeps them; a cable's break is the env's own calls.
+* The APD (``AugmentedPD.command``) is element-wise on arrays of N, its two matrix products as stacked
+  ``matmul`` of each env's own A^T and pinv (each product is then the single env's gemv: the test holds
+  it); with ``apd_structure_at="measured"`` A^T changes at every sample, so each env calls its own APD.
+
+The arrays hold what the batch computes for the N envs (the measured pose, the peak forces and slack
+counts, the last cable forces, the metrics samples: ``_scatter`` gives them back) and the state read
+from each MuJoCo data once per step (qpos, qvel).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from math import sqrt
+
+import mujoco
+import numpy as np
+
+from fo_envs.controllers.cable_statics import GRAVITY
+from fo_envs.core.batched import BatchedScenario
+
+
+class CableFailureRecoveryBatch(BatchedScenario):
+    """N ``CableFailureRecoveryEnv`` stepped together, bit for bit as each alone."""
+
+    #: the cable law on arrays of N from this many envs on (below: each env's plain-float law); the
+    #: two are about as fast at 8 envs, NumPy faster beyond
+    vector_law_from = 12
+
+    def __init__(self, envs):
+        e0 = envs[0]
+        n = len(envs)
+        p = e0.robot.params
+        self.datas = [e.mj_data for e in envs]
+        self.models = [e.mj_model for e in envs]
+        self.sub = e0.n_substeps
+        self.r_d, self.f_max, self.f_min = p.r_drum, p.f_max, p.f_min
+        self.nmpc_mode = e0.controller_name == "nmpc"
+        col = lambda name: np.array([getattr(e, name) for e in envs], dtype=float)  # noqa: E731
+        self.outside_penalty, self.slack_penalty = col("outside_penalty"), col("slack_penalty")
+        self.force_penalty, self.crash_penalty = col("force_penalty"), col("crash_penalty")
+        self.effort_weight, self.duration = col("effort_weight"), col("duration")
+        self.noise = [e.sensor_noise_std for e in envs]
+        self.nominal_start = np.stack([e.nominal_start for e in envs])
+        self.vector_law = n >= self.vector_law_from
+        # per env, set at its reset (read again in _gather)
+        self.t_break_eps = np.zeros(n)  # t_break - 1e-12, the break test's threshold
+        self.t_break = np.zeros(n)
+        self.broken = np.zeros((n, 4), dtype=bool)
+        self.failed = np.zeros(n, dtype=bool)
+        self.crashed = np.zeros(n, dtype=bool)
+        self.faulted = np.zeros(n, dtype=bool)
+        self.measured = np.zeros((n, 2))
+        self.qpos, self.qvel = np.zeros((n, 6)), np.zeros((n, 6))
+        self.forces, self.peak, self.slack = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
+        # the APD (structure_at="desired"): each env's A^T and pinv at its held pose, A^T f_m, the
+        # feed-forward m_p (r_D'' - g), the gains, the measured lengths' offsets
+        apd0 = e0.apd
+        self.apd_each = apd0.structure_at != "desired"
+        self.apd_clip = apd0.on_infeasible == "clip"
+        self.kp, self.kd = apd0.gains.kp, apd0.gains.kd
+        self.fm = np.full(4, 0.5 * (apd0.f_min + apd0.f_max))
+        self.apd_lo, self.apd_hi = apd0.f_min - 1e-9, apd0.f_max + 1e-9
+        self.at, self.pinv = np.zeros((n, 2, 4)), np.zeros((n, 4, 2))
+        self.at_fm, self.w_ff = np.zeros((n, 2)), np.zeros((n, 2))
+        self.l_free0 = np.zeros((n, 4))
+        # the SEW tests (Workspace.contains): the grid of every env's pre- and post-failure SEW
+        ws = e0.workspace_pre
+        self.grid0 = np.array([ws.xs[0], ws.ys[0]])
+        self.grid_step = np.array([ws.xs[1] - ws.xs[0], ws.ys[1] - ws.ys[0]])
+        self.grid_size = np.array([ws.xs.size, ws.ys.size])
+        self.inside = np.zeros((2, n, ws.ys.size, ws.xs.size), dtype=bool)  # [pre, post]
+        # the cable law's constants (CableRobot._pack) per env, for the array form
+        self.b = np.zeros((n, 2, 4))  # the anchors b_i: x, y
+        self.l0, self.ld, self.alive = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4), dtype=bool)
+        self.alive_f = np.zeros((n, 4))  # CableRobot._alive: 1.0 for an intact cable
+        self.kc, self.damping, self.may_push = e0.robot._kc, e0.robot._damping, e0.robot._may_push
+        self.n_max = int(max(e.n_steps for e in envs))
+        self.rec_v = np.zeros((n, self.n_max, 2))
+        self.rec_u = np.zeros((n, self.n_max, 4))
+        self.rows = np.arange(n)
+        self.obs = np.zeros((n, len(e0.obs_fields)))
+        self.sew = np.zeros(n, dtype=bool)
+        self.outside_dt = -self.outside_penalty * e0.control_dt  # -outside_penalty * dt
+        self.slack_den = np.zeros(n, dtype=np.int64)  # n_substeps * the number of intact cables
+        self.per_cable = np.zeros((3, n, 4))  # the reward's sums over the cables (_batch_reward_terms)
+        self.gen = np.zeros((n, 6))  # the cable law's generalized forces, per physics step
+        self._problems: dict[int, str] = {}
+        super().__init__(envs)
+
+    # ---- state ------------------------------------------------------------------------
+    def _gather(self, i):
+        env = self.envs[i]
+        rob = env.robot
+        ws_pre, ws_post = env.workspace_pre, env.workspace_post
+        for ws in (ws_pre, ws_post):  # one grid for all (static_workspace's defaults)
+            if not (np.array_equal(self.grid0, [ws.xs[0], ws.ys[0]]) and np.array_equal(
+                    self.grid_step, [ws.xs[1] - ws.xs[0], ws.ys[1] - ws.ys[0]])
+                    and np.array_equal(self.grid_size, [ws.xs.size, ws.ys.size])):
+                raise ValueError("the batched CDPR needs the same SEW grid in every env")
+        self.inside[0, i], self.inside[1, i] = ws_pre.inside, ws_post.inside
+        self.t_break[i] = env.t_break
+        self.t_break_eps[i] = env.t_break - 1e-12
+        self._robot_flags(i)
+        self.crashed[i] = rob.crashed
+        self.faulted[i] = env.apd.faulted
+        self.measured[i] = env.measured_position
+        self.qpos[i], self.qvel[i] = env.mj_data.qpos, env.mj_data.qvel
+        self.forces[i], self.peak[i], self.slack[i] = rob.forces, env.peak_forces, env.slack_steps
+        if not self.apd_each:
+            at, pinv = env.apd._structure(np.asarray(env.r_des, dtype=float))  # the APD's own cache
+            self.at[i], self.pinv[i] = at, pinv
+            self.at_fm[i] = at @ self.fm  # AugmentedPD.command's A^T f_m: the same product every sample
+            self.w_ff[i] = env.apd.mass * (np.asarray((0.0, 0.0), dtype=float) - GRAVITY)
+        self.l_free0[i] = rob.l_free0
+        _, v, u = env.metrics.arrays()
+        self.rec_v[i, :len(v)], self.rec_u[i, :len(u)] = v, u
+
+    def _robot_flags(self, i):
+        """The broken cables of env i and the cable law's constants (``CableRobot._pack``)."""
+        rob = self.envs[i].robot
+        self.broken[i] = rob.broken
+        self.failed[i] = rob.any_broken
+        self.slack_den[i] = self.sub * sum(not b for b in rob.broken.tolist())
+        for c, (bx, by, l0, ld, alive) in enumerate(rob._cables):
+            self.b[i, :, c], self.l0[i, c], self.ld[i, c], self.alive[i, c] = (bx, by), l0, ld, alive
+        self.alive_f[i] = rob._alive
+
+    def _scatter(self, i):
+        env = self.envs[i]
+        env.measured_position = self.measured[i].copy()
+        env.peak_forces, env.slack_steps = self.peak[i].copy(), self.slack[i].copy()
+        env.robot.forces = self.forces[i].copy()
+        k = int(self.step_count[i])
+        env.metrics.load(np.arange(k) * self.control_dt, self.rec_v[i, :k], self.rec_u[i, :k])
+
+    # ---- the hooks ----------------------------------------------------------------------
+    def _batch_actuator_command(self, u):  # _actuator_command: clip to [0, f_max]; the broken drive idles
+        f = np.clip(u, 0.0, self.f_max)
+        if self.nmpc_mode and self.failed.any():
+            f = np.where(self.broken, 0.0, f)
+        return f
+
+    def _batch_record(self, act, t):  # _scenario_record: the velocity before the step, the command
+        k = self.step_count
+        self.rec_v[self.rows, k] = self.qvel[:, 0:2]
+        self.rec_u[self.rows, k] = act
+
+    def _batch_advance(self, act):
+        """``_advance_physics`` of every env: the metrics sample, ``CableRobot.advance`` (the cable law
+        at every physics step, then the env's own ``mj_step``), the crash time, the log row; the
+        base's divergence checks per env."""
+        self._batch_record(act, None)
+        torque = act * self.r_d  # u * r_drum
+        before = [e._warning_number.tolist() for e in self.envs]
+        (self._advance_vector if self.vector_law else self._advance_scalar)(torque)
+        t1 = self.step_count * self.control_dt + self.control_dt  # t0 + control_dt
+        q, v = self.qpos, self.qvel
+        problems = {}
+        for i, env in enumerate(self.envs):
+            qpos, qvel = env._state_views
+            q[i], v[i] = qpos, qvel
+            crashed = self.crashed[i] = env.robot.crashed
+            if crashed and not math.isfinite(env.crash_time):
+                env.crash_time = float(t1[i])
+            cause = None
+            if env._warning_number.tolist() != before[i]:
+                cause = env._warning_problem(np.array(before[i])[env._DIVERGENCE_WARNINGS])
+            if cause is None and not env._state_fine():
+                cause = env._state_problem()
+            if cause is not None:
+                problems[i] = cause
+        # the log rows (_advance_physics): t, r, v, peak f, slack, theta', theta, f
+        rows = np.concatenate([t1[:, None], q[:, 0:2], v[:, 0:2], self.peak, self.slack, v[:, 2:6], q[:, 2:6],
+                               self.forces], axis=1).tolist()
+        for env, row in zip(self.envs, rows, strict=True):
+            env._log.append(row)
+        self._problems = problems
+        return problems
+
+    def _advance_scalar(self, torque):
+        """``CableRobot.advance`` of every env in the env's own plain floats: its dead-time queue, then
+        at each physics step ``_forces_scalar``'s law (the same operations in the same order, written
+        out here), ``qfrc_applied``, ``ctrl`` and the env's ``mj_step``. The peak forces and slack
+        counts over the steps are then taken on an array of the forces (``_peak_and_slack``)."""
+        n_sub = self.sub
+        step = mujoco.mj_step
+        history = []  # per env, the forces at each physics step
+        for env, tq in zip(self.envs, torque.tolist(), strict=True):
+            rob = env.robot
+            queue = rob._queue + [tq] * n_sub
+            rob._queue = queue[n_sub:]
+            qpos, qvel = env._state_views  # the views bound once (ControlledEnv._bind_data_views)
+            qfrc, ctrl, m, d = env._input_views[1], env._ctrl, env.mj_model, env.mj_data
+            r_d, damping, kc, may_push = rob._r_d, rob._damping, rob._kc, rob._may_push
+            cables = rob._cables
+            crashed = rob.crashed
+            forces = []
+            for k in range(n_sub):
+                x, y, *theta = qpos.tolist()
+                vx, vy, *thetad = qvel.tolist()
+                fx = fy = 0.0
+                f = []
+                gen = [0.0, 0.0]
+                for (bx, by, l0, ld, alive), th, thd in zip(cables, theta, thetad, strict=True):
+                    lx, ly = bx - x, by - y
+                    length = sqrt(lx * lx + ly * ly)
+                    ux, uy = lx / length, ly / length
+                    l_tot = th * r_d + l0  # eq. 7
+                    dl = length + ld - l_tot  # eq. 9
+                    fc = 0.0
+                    if dl > 0.0 and alive:
+                        fc = kc / l_tot * dl + damping * (-(ux * vx + uy * vy) - thd * r_d)  # eqs. 6, 8, 10
+                        if fc < 0.0 and not may_push:  # the damper may not push (eq. 6)
+                            fc = 0.0
+                    fx += fc * ux
+                    fy += fc * uy
+                    f.append(fc)
+                    gen.append(fc * r_d)
+                gen[0], gen[1] = fx, fy
+                qfrc[:] = gen
+                ctrl[:] = queue[k]  # every step: MuJoCo zeroes ctrl when it resets a bad state
+                step(m, d)
+                if d.ncon > 0:
+                    crashed = True
+                forces.append(f)
+            rob.crashed = crashed
+            history.append(forces)
+        self._peak_and_slack(np.array(history))
+
+    def _peak_and_slack(self, f):
+        """From the forces ``f`` (N, physics steps, cables): ``CableRobot.advance``'s peak force and
+        slack count per cable and its last forces. Its loop (``if fi > peak: peak = fi elif fi <= 0.0:
+        slack += 1``, from peak 0.0) keeps the largest force above 0 (a NaN never replaces it, and
+        +0.0 stays +0.0) and counts the forces <= 0 (a force above the peak is > 0)."""
+        self.peak = np.where(f > 0.0, f, 0.0).max(axis=1)
+        self.slack = (f <= 0.0).sum(axis=1) * self.alive_f  # np.array(slack) * self._alive
+        self.forces = f[:, -1].copy()
+
+    def _advance_vector(self, torque):
+        """``CableRobot.advance`` of every env, the cable law (``_cable_law``) on arrays of N."""
+        n_sub = self.sub
+        robots = [e.robot for e in self.envs]
+        rows = torque.tolist()
+        queues = [r._queue + [t] * n_sub for r, t in zip(robots, rows, strict=True)]
+        for r, qu in zip(robots, queues, strict=True):
+            r._queue = qu[n_sub:]
+        history = []
+        crashed = [r.crashed for r in robots]
+        q, v = self.qpos, self.qvel
+        step = mujoco.mj_step
+        # the views each env bound once (ControlledEnv._bind_data_views): qpos, qvel, qfrc_applied, ctrl
+        views = [(e._state_views[0], e._state_views[1], e._input_views[1], e._ctrl, e.mj_model, e.mj_data)
+                 for e in self.envs]
+        with np.errstate(all="ignore"):  # the law of a slack cable is computed and then discarded
+            for k in range(n_sub):
+                for i, (qp, qv, *_) in enumerate(views):
+                    q[i], v[i] = qp, qv
+                f, gen = self._cable_law(q, v)
+                for i, (_, _, qfrc, ctrl, m, d) in enumerate(views):
+                    qfrc[:] = gen[i]
+                    ctrl[:] = queues[i][k]  # every step: MuJoCo zeroes ctrl when it resets a bad state
+                    step(m, d)
+                    if d.ncon > 0:
+                        crashed[i] = True
+                history.append(f)
+        for r, c in zip(robots, crashed, strict=True):
+            r.crashed = c
+        self._peak_and_slack(np.stack(history, axis=1))
+
+    def _cable_law(self, q, v):
+        """``CableRobot._forces_scalar`` on arrays of N: (forces (N, 4), generalized forces (N, 6)),
+        the same operations in the same order, x and y as the rows of (N, 2, 4) arrays; F_x and F_y
+        summed cable by cable from 0 (``fx += f * ux``)."""
+        lv = self.b - q[:, 0:2, None]  # lx, ly = bx - x, by - y
+        sq = lv * lv
+        length = np.sqrt(sq[:, 0] + sq[:, 1])
+        u = lv / length[:, None]  # ux, uy
+        uv = u * v[:, 0:2, None]
+        l_tot = q[:, 2:6] * self.r_d + self.l0  # eq. 7
+        dl = length + self.ld - l_tot  # eq. 9
+        f = self.kc / l_tot * dl + self.damping * (-(uv[:, 0] + uv[:, 1]) - v[:, 2:6] * self.r_d)
+        if not self.may_push:  # the damper may not push (eq. 6)
+            f = np.where(f < 0.0, 0.0, f)
+        f = np.where((dl > 0.0) & self.alive if self.failed.any() else dl > 0.0, f, 0.0)
+        fu = f[:, None, :] * u
+        s = 0.0 + fu[:, :, 0]
+        for c in (1, 2, 3):
+            s = s + fu[:, :, c]
+        gen = self.gen
+        gen[:, 0:2] = s
+        np.multiply(f, self.r_d, out=gen[:, 2:6])
+        return f, gen
+
+    def _batch_classical_command(self):  # _scenario_classical_command
+        n = self.n
+        t = self.step_count * self.control_dt
+        q, v = self.qpos, self.qvel
+        skip = self._problems  # diverged: the env computes no command (nor draws noise)
+        # the break (rare): the env's own calls, in its order
+        breaking = ~self.failed & (t >= self.t_break_eps)
+        for i in np.flatnonzero(breaking).tolist():
+            if i in skip:
+                continue
+            env = self.envs[i]
+            rob = env.robot
+            rob.break_cable(env.cable)
+            if self.nmpc_mode:
+                keep = [c for c in range(4) if c != env.cable]
+                target = (env.workspace_post.nearest_inside(rob.position())
+                          if env.nmpc.settings.horizon > 1 else None)
+                last = self.classical[i] if t[i] > 0 else env.hold_forces
+                env.nmpc.start(keep, last[keep], target=target)
+            self._robot_flags(i)
+        r_meas = q[:, 0:2].copy()  # the pose measurement
+        noisy = [i for i in range(n) if self.noise[i] > 0 and i not in skip]
+        for i in noisy:
+            r_meas[i] += self.envs[i].np_random.normal(0.0, self.noise[i], 2)
+        self.measured = r_meas
+        f = np.zeros((n, 4))
+        nmpc = self.failed & self.nmpc_mode
+        apd = ~nmpc
+        for i in np.flatnonzero(nmpc).tolist() if self.nmpc_mode else ():
+            if i in skip:
+                continue
+            env = self.envs[i]
+            t0 = time.perf_counter_ns()
+            fs = env.nmpc.command(r_meas[i], v[i, 0:2])
+            env.solve_times_ns.append(time.perf_counter_ns() - t0)
+            f[i, env.nmpc.active] = fs
+        if apd.any():
+            r = self.r_d
+            l_meas = self.l_free0 + q[:, 2:6] * r  # CableRobot.measured_lengths
+            ld_meas = v[:, 2:6] * r
+            for i in noisy:  # the drum encoders' lengths
+                if apd[i]:
+                    l_meas[i] = l_meas[i] + self.envs[i].np_random.normal(0.0, self.noise[i], 4)
+            f_apd = self._apd(l_meas, ld_meas, t, apd, skip)
+            f = f_apd if apd.all() else np.where(apd[:, None], f_apd, f)
+        return f
+
+    def _apd(self, l_meas, ld_meas, t, apd, skip):
+        """``AugmentedPD.command`` of the envs in ``apd`` (the others' rows are not used)."""
+        n = self.n
+        zero = np.zeros(4)
+        if self.apd_each:
+            f = np.zeros((n, 4))
+            for i in np.flatnonzero(apd).tolist():
+                if i in skip:
+                    continue
+                env = self.envs[i]
+                f[i] = env.apd.command(l_meas[i], ld_meas[i], env.r_des, env.robot.l_free0, zero,
+                                       r_meas=self.measured[i], t=float(t[i]))
+                self.faulted[i] = env.apd.faulted
+            return f
+        f_pd = self.kp * (l_meas - self.l_free0) + self.kd * (ld_meas - zero)
+        w = np.matmul(self.at, f_pd[:, :, None])[:, :, 0] + self.w_ff  # at @ f_pd + m (a_D - g)
+        f = self.fm + np.matmul(self.pinv, (w - self.at_fm)[:, :, None])[:, :, 0]
+        ok = ((f >= self.apd_lo) & (f <= self.apd_hi)).all(axis=1)
+        if self.faulted.any():  # a faulted APD commands zero
+            f = np.where(self.faulted[:, None], 0.0, f)
+            ok |= self.faulted
+        bad = apd & ~ok
+        if bad.any():
+            if self.apd_clip:
+                f = np.where(bad[:, None], np.clip(f, self.f_min, self.f_max), f)
+            else:
+                for i in np.flatnonzero(bad).tolist():
+                    if i in skip:
+                        continue
+                    apd_i = self.envs[i].apd
+                    apd_i.faulted, apd_i.fault_time = True, float(t[i])
+                    self.faulted[i] = True
+                f = np.where(bad[:, None], 0.0, f)
+        return f
+
+    def _in_sew(self):  # in_sew: Workspace.contains of the measured pose, in the current SEW
+        ij = np.rint((self.measured - self.grid0) / self.grid_step)  # int(round(...)): half to even
+        ok = ((ij >= 0) & (ij < self.grid_size)).all(axis=1)
+        k = np.where(ok[:, None], ij, 0).astype(np.intp)
+        return ok & self.inside[self.failed.view(np.int8), self.rows, k[:, 1], k[:, 0]]
+
+    def _batch_reward_terms(self, act):  # _scenario_reward_terms
+        dt = self.control_dt
+        # Python's sums from 0 over the cables, left to right, of the slack counts, the peaks over f_max
+        # and the squared commands, the three at once: rows of ``per_cable``. ``slack`` sums the intact
+        # cables' counts: a broken cable's is 0.0 (its count times _alive), and adding 0.0 to a sum of
+        # counts changes nothing; 0 + x is x for each first term (none is -0.0)
+        per_cable = self.per_cable
+        per_cable[0] = self.slack
+        p = per_cable[1]
+        np.divide(self.peak, self.f_max, out=p)
+        p -= 1.0
+        np.copyto(p, 0.0, where=0.0 > p)  # max(p, 0.0)
+        c = per_cable[2]
+        np.divide(act, self.f_max, out=c)
+        c *= c
+        sums = per_cable[:, :, 0] + per_cable[:, :, 1]
+        sums += per_cable[:, :, 2]
+        sums += per_cable[:, :, 3]
+        slack, peak, effort = sums
+        self.sew = self._in_sew()
+        failed = self.failed
+        if failed.any():
+            v = self.qvel
+            vv = v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1]  # v @ v on 2 entries
+            motion = np.where(failed, -vv * dt, 0.0)
+            outside = np.where(failed & ~self.sew, self.outside_dt, 0.0)
+        else:
+            motion, outside = np.zeros(self.n), np.zeros(self.n)
+        return {
+            "motion": (motion, None),
+            "outside": (outside, None),
+            "slack": (-self.slack_penalty * slack / self.slack_den * dt, None),
+            "force_peak": (-self.force_penalty * peak * dt, None),
+            "effort": (-self.effort_weight * effort * dt, None),
+            "crash": (np.where(self.crashed, -self.crash_penalty, 0.0) if self.crashed.any()
+                      else np.zeros(self.n), None),
+        }
+
+    def _batch_terminated(self):
+        return self.crashed.copy()
+
+    def _batch_obs_values(self):  # _scenario_obs_values, in obs_fields order
+        t = self.step_count * self.control_dt
+        v = self.qvel
+        out = self.obs  # the base divides it into a new array
+        out[:, 0:2] = self.measured - self.nominal_start
+        out[:, 2:4], out[:, 4:8], out[:, 8:12] = v[:, 0:2], self.forces, v[:, 2:6]
+        out[:, 12:16], out[:, 16:20], out[:, 20] = self.classical, self.broken, self.sew
+        since = t - self.t_break
+        out[:, 21] = np.where(self.failed & (since > 0.0), since, 0.0)  # max(0.0, ...) if failed else 0.0
+        out[:, 22] = np.hypot(v[:, 0], v[:, 1])
+        out[:, 23] = t / self.duration
+        return out
+
+    def _batch_cost_terms(self, act):  # _scenario_cost_terms
+        return {"crash": self.crashed.astype(float),
+                "slack": ((self.slack > 0) & ~self.broken).any(axis=1).astype(float),
+                "force_limit": (self.peak > self.f_max).any(axis=1).astype(float)}
+
+    def _batch_info(self):  # _scenario_info
+        return {"crash": self.crashed.copy(), "failed": self.failed.copy(),
+                "cable_forces": self.forces.copy(), "apd_faulted": self.faulted.copy()}

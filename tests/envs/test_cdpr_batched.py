@@ -1,0 +1,217 @@
+"""The batched cable robot (fo_envs.envs.cdpr.batched): the native vector env's batches step N robots at
+once, and every env of the batch is the single env of its seed, bit for bit, in every field of every
+step (observations, rewards, flags, the whole infos, the state an env shows afterwards). The NMPC's
+wall-clock solve times (``solve_time_*`` of the episode's metrics) differ from run to run: they are the
+only numbers left out."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+from fo_envs.core.batched import batched_class
+from fo_envs.envs.cdpr.batched import CableFailureRecoveryBatch
+from fo_envs.envs.cdpr.env import CableFailureRecoveryEnv
+from fo_envs.registry import register_all
+from tests.core.test_vector import _assert_infos_equal
+
+register_all()
+
+ID = "fo_envs/CableFailureRecovery-v0"
+#: short episodes with the break inside them; (keywords, action range)
+CASES = {
+    "paper": (dict(duration=0.02, break_time=0.008), (-1.5, 1.5)),
+    "benchmark": (dict(duration=0.1, task="benchmark"), (-1.5, 1.5)),  # breaks at 0.05-0.5 s
+    "direct, apd": (dict(duration=0.02, break_time=0.004, action_mode="direct", controller="apd"),
+                    (-1.5, 1.5)),
+    "noise, measured apd, clip, pushing damper": (
+        dict(duration=0.02, break_time=0.006, sensor_noise_std=1e-3, apd_structure_at="measured",
+             apd_on_infeasible="clip", damper_may_push=True, broken_cable="random"), (-1.5, 1.5)),
+    # the bottom cables pull hard and the top ones not at all: the platform crashes into the ground
+    "crash": (dict(duration=0.2, start=(0.0, 0.04), break_time=0.01, action_mode="direct", slack_penalty=2.0),
+              ((-1.2, -1.2, 0.8, 0.8), (0.1, 0.1, 1.5, 1.5))),
+}
+
+
+def _pair(n, mode=AutoresetMode.NEXT_STEP, **kw):
+    native = gym.make_vec(ID, num_envs=n, workers=1, autoreset_mode=mode, **kw)
+    sync = SyncVectorEnv([lambda: gym.make(ID, **kw)] * n, autoreset_mode=mode)
+    return native, sync
+
+
+def _no_clock(infos: dict) -> dict:
+    """The infos without the NMPC's wall-clock solve times (and their masks)."""
+    return {k: _no_clock(v) if isinstance(v, dict) else v for k, v in infos.items()
+            if not k.lstrip("_").startswith("solve_time")}
+
+
+def _run_equal(native, sync, n_steps, seed, low=-1.5, high=1.5, seen=None):
+    rng = np.random.default_rng(seed)
+    a, ai = native.reset(seed=seed)
+    b, bi = sync.reset(seed=seed)
+    np.testing.assert_array_equal(a, b)
+    _assert_infos_equal(ai, bi)
+    ended = 0
+    for k in range(n_steps):
+        act = rng.uniform(low, high, native.action_space.shape).astype(np.float32)
+        ra, rb = native.step(act), sync.step(act)
+        for x, y in zip(ra[:4], rb[:4], strict=True):
+            np.testing.assert_array_equal(x, y, err_msg=f"step {k}")
+        _assert_infos_equal(_no_clock(ra[4]), _no_clock(rb[4]), f"step {k}")
+        ended += int((ra[2] | ra[3]).sum())
+        if seen is not None:
+            info = ra[4]
+            seen["terminated"] |= bool(ra[2].any())
+            for key in ("failed", "apd_faulted"):
+                if key in info:
+                    seen[key] |= bool(info[key].any())
+    return ended
+
+
+@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_batch_equals_single_envs(case, mode):
+    kw, (low, high) = CASES[case]
+    n, n_steps = {"benchmark": (3, 300), "crash": (2, 400)}.get(case, (4, 90))
+    native, sync = _pair(n, mode, **kw)
+    seen = dict.fromkeys(("terminated", "failed", "apd_faulted"), False)
+    try:
+        batch = native.unwrapped._batches[0].venv
+        assert batch.batched is CableFailureRecoveryBatch
+        ended = _run_equal(native, sync, n_steps, seed=3, low=low, high=high, seen=seen)
+        assert ended >= n, "the run should cross episode ends"
+        assert seen["failed"], "a cable should break in the run"
+        if case == "crash":
+            assert seen["terminated"], "the platform should crash"
+        if case == "direct, apd":
+            assert seen["apd_faulted"], "the APD's distribution should fail"
+    finally:
+        native.close()
+        sync.close()
+
+
+@pytest.mark.parametrize("case", ["paper", "direct, apd", "noise, measured apd, clip, pushing damper"])
+def test_the_cable_law_on_arrays_of_n_is_the_same(case, monkeypatch):
+    """Batches of 12 envs and more take the cable law on arrays of N (``_cable_law``): the same bits."""
+    monkeypatch.setattr(CableFailureRecoveryBatch, "vector_law_from", 1)
+    calls = []
+    advance = CableFailureRecoveryBatch._advance_vector
+    monkeypatch.setattr(CableFailureRecoveryBatch, "_advance_vector",
+                        lambda self, torque: calls.append(1) or advance(self, torque))
+    kw, (low, high) = CASES[case]
+    native, sync = _pair(3, **kw)
+    try:
+        assert _run_equal(native, sync, 90, seed=5, low=low, high=high) >= 3
+        assert len(calls) > 60
+    finally:
+        native.close()
+        sync.close()
+
+
+def test_cable_law_and_apd_products_equal_the_single_envs():
+    """The two array forms whose bits are not evident: the cable law on (N, 4) arrays against
+    ``CableRobot._forces_scalar`` (slack cables, pushing dampers, a broken cable), and the APD's stacked
+    products of each env's A^T and pinv against ``AugmentedPD.command`` (gemv on the env's arrays)."""
+    envs = [CableFailureRecoveryEnv(duration=0.01, start=(x, 0.6)) for x in (-0.35, 0.0, 0.2, 0.3)]
+    for i, env in enumerate(envs):
+        env.reset(seed=i)
+    envs[2].robot.break_cable(1)
+    batch = CableFailureRecoveryBatch(envs)
+    rng = np.random.default_rng(0)
+    for may_push in (False, True):
+        batch.may_push = may_push
+        for _ in range(200):
+            q = np.array([e.mj_data.qpos for e in envs]) + rng.normal(0.0, [1e-3] * 2 + [0.02] * 4, (4, 6))
+            v = rng.normal(0.0, [0.5] * 2 + [40.0] * 4, (4, 6))
+            f, gen = batch._cable_law(q, v)
+            for i, env in enumerate(envs):
+                env.robot._may_push = may_push
+                x, y, *theta = q[i].tolist()
+                vx, vy, *thetad = v[i].tolist()
+                ref_f, ref_gen = env.robot._forces_scalar(x, y, vx, vy, theta, thetad)
+                assert f[i].tolist() == ref_f and gen[i].tolist() == ref_gen
+    zero = np.zeros(4)
+    apd = np.ones(4, dtype=bool)
+    feasible = 0
+    for _ in range(300):
+        theta = rng.normal(0.0, 0.05, (4, 4))
+        l_meas = batch.l_free0 + theta * batch.r_d
+        ld_meas = rng.normal(0.0, 0.3, (4, 4))
+        got = batch._apd(l_meas, ld_meas, np.zeros(4), apd, {})
+        for i, env in enumerate(envs):
+            env.apd.faulted = False
+            ref = env.apd.command(l_meas[i], ld_meas[i], env.r_des, env.robot.l_free0, zero, t=0.0)
+            if env.apd.faulted:  # the batch faulted it too: zero
+                assert batch.faulted[i] and not got[i].any()
+            else:
+                assert got[i].tolist() == ref.tolist()
+                feasible += 1
+        batch.faulted[:] = False
+    assert 300 < feasible < 1200  # both outcomes
+
+
+def test_state_seen_between_steps_and_set_attr():
+    """Mid-episode, an env's attributes (MuJoCo state, the robot, the controllers' memory, metrics, log)
+    are the single env's; set_attr changes what the next steps compute, as it does for the single envs."""
+    kw = dict(duration=0.06, break_time=0.01, sensor_noise_std=1e-4)
+    native, sync = _pair(3, **kw)
+    try:
+        _run_equal(native, sync, 37, seed=4)  # past the break (step 20)
+        for name in ("time", "measured_position", "classical_command", "applied_command", "_cost_total",
+                     "_cost_sums", "peak_forces", "slack_steps", "crash_time", "hold_forces", "failed"):
+            for x, y in zip(native.get_attr(name), sync.get_attr(name), strict=True):
+                if isinstance(x, dict):
+                    assert x == y, name
+                else:
+                    np.testing.assert_array_equal(x, y, err_msg=name)
+        for x, y in zip(native.get_attr("robot"), sync.get_attr("robot"), strict=True):
+            assert x._queue == y._queue and x.crashed == y.crashed
+            np.testing.assert_array_equal(x.forces, y.forces)
+            np.testing.assert_array_equal(x.broken, y.broken)
+        for x, y in zip(native.get_attr("nmpc"), sync.get_attr("nmpc"), strict=True):
+            np.testing.assert_array_equal(x.f_prev, y.f_prev)
+            np.testing.assert_array_equal(x.active, y.active)
+        for x, y in zip(native.get_attr("apd"), sync.get_attr("apd"), strict=True):
+            assert x.faulted == y.faulted
+        for x, y in zip(native.get_attr("mj_data"), sync.get_attr("mj_data"), strict=True):
+            for field in ("qpos", "qvel", "act", "ctrl", "qfrc_applied", "qacc_warmstart"):
+                np.testing.assert_array_equal(getattr(x, field), getattr(y, field), err_msg=field)
+            assert x.time == y.time
+        for x, y in zip(native.get_attr("metrics"), sync.get_attr("metrics"), strict=True):
+            for p, q in zip(x.arrays(), y.arrays(), strict=True):
+                np.testing.assert_array_equal(p, q)
+        for x, y in zip(native.call("episode_log"), sync.call("episode_log"), strict=True):
+            assert x.keys() == y.keys() and all(np.array_equal(x[k], y[k]) for k in x)
+        for x, y in zip(native.get_attr("solve_times_ns"), sync.get_attr("solve_times_ns"), strict=True):
+            assert len(x) == len(y) > 0
+        for name, values in (("effort_weight", [0.5, 1.0, 2.0]), ("slack_penalty", [3.0, 0.0, 1.0])):
+            native.set_attr(name, values)
+            sync.set_attr(name, values)
+        rng = np.random.default_rng(9)
+        for k in range(100):  # through the episode's end, from the changed state
+            act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
+            ra, rb = native.step(act), sync.step(act)
+            np.testing.assert_array_equal(ra[0], rb[0], err_msg=f"step {k}")
+            np.testing.assert_array_equal(ra[1], rb[1], err_msg=f"step {k}")
+            _assert_infos_equal(_no_clock(ra[4]), _no_clock(rb[4]), f"step {k}")
+    finally:
+        native.close()
+        sync.close()
+
+
+def test_keywords_it_does_not_cover_step_env_by_env():
+    default = CableFailureRecoveryEnv().keywords
+    assert batched_class(CableFailureRecoveryEnv, default) is CableFailureRecoveryBatch
+    assert batched_class(CableFailureRecoveryEnv, CableFailureRecoveryEnv(task="benchmark").keywords)
+    keywords = CableFailureRecoveryEnv(action_delay=1).keywords
+    assert batched_class(CableFailureRecoveryEnv, keywords) is None
+    assert CableFailureRecoveryBatch.unsupported(keywords)
+    native, sync = _pair(2, action_delay=2, duration=0.01, break_time=0.004)
+    try:
+        assert native.unwrapped._batches[0].venv.batched is None
+        _run_equal(native, sync, 30, seed=0)
+    finally:
+        native.close()
+        sync.close()

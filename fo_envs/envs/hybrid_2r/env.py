@@ -187,6 +187,7 @@ class HybridForce2REnv(ControlledEnv):
     """
 
     controllers = HYBRID_CONTROLLERS
+    batched = "fo_envs.envs.hybrid_2r.batched:HybridForce2RBatch"
     default_controller = "fo"
     command_names = ("f_n", "f_t")
     obs_fields = (

@@ -11,6 +11,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from fo_envs.controllers.position_schemes import _solve1
 from fo_envs.core.batched import batched_class
+from fo_envs.envs.inertial_axis.batched import physics_time
 from fo_envs.envs.rrpr import batched as rrpr_batched
 from fo_envs.envs.rrpr.batched import ScaraIsoPathBatch, _gemv_by_columns
 from fo_envs.envs.rrpr.env import ScaraIsoPathEnv
@@ -58,16 +59,36 @@ def _run_equal(native, sync, n_steps, seed, scale=1.5):
 
 @pytest.fixture
 def batched_steps(monkeypatch):
-    """Counts the steps the batch made with its arrays (the fast path: no env ended)."""
-    count = [0]
-    fast = ScaraIsoPathBatch._fast_infos
+    """Counts the steps the batch made with its arrays (the fast path: no env ended), and the arms'
+    periods in the combined model and alone (in their own models)."""
+    count = [0, 0, 0]
+    fast, advance = ScaraIsoPathBatch._fast_infos, ScaraIsoPathBatch._batch_advance
 
     def counted(self, *args):
         count[0] += 1
         return fast(self, *args)
 
+    def periods(self, act):
+        problems = advance(self, act)
+        count[1] += int((~self.fresh).sum())
+        count[2] += int(self.fresh.sum())
+        return problems
+
     monkeypatch.setattr(ScaraIsoPathBatch, "_fast_infos", counted)
+    monkeypatch.setattr(ScaraIsoPathBatch, "_batch_advance", periods)
     return count
+
+
+#: what of an env's MuJoCo data is compared (its state, and what the last substep derived from it)
+DATA_FIELDS = ("qpos", "qvel", "qacc", "qacc_warmstart", "ctrl", "site_xpos", "xpos", "xquat", "qfrc_bias",
+               "actuator_force")
+
+
+def _assert_data_equal(native, sync):
+    for x, y in zip(native.get_attr("mj_data"), sync.get_attr("mj_data"), strict=True):
+        for name in DATA_FIELDS:
+            np.testing.assert_array_equal(getattr(x, name), getattr(y, name), err_msg=name)
+        assert x.time == y.time
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -104,7 +125,11 @@ def test_the_end_stops_and_the_optional_term(batched_steps):
             _assert_infos_equal(ra[4], rb[4], f"step {k}")
             if "cost_terms" in ra[4] and not (ra[2] | ra[3]).any():
                 stroke += int(ra[4]["cost_terms"].get("stroke_limit", np.zeros(1)).sum())
+            if k % 10 == 3:  # the arms as the single envs' (some in the combined model, some alone)
+                _assert_data_equal(native, sync)
         assert stroke >= 10, "the quill should sit on an end stop on batched steps"
+        combined, alone = batched_steps[1:]
+        assert combined >= 50 and alone >= 50, "both ways of stepping an arm should be used"
         native.close()
         sync.close()
         native, sync = _pair(4, **CASES["paper"])
@@ -145,11 +170,7 @@ def test_state_seen_between_steps_and_set_attr():
             np.testing.assert_array_equal(x.pdd._half._hist, y.pdd._half._hist)
             np.testing.assert_array_equal(x.pdd.last_unsaturated, y.pdd.last_unsaturated)
             assert x.pdd._e_prev == y.pdd._e_prev
-        for x, y in zip(native.get_attr("mj_data"), sync.get_attr("mj_data"), strict=True):
-            np.testing.assert_array_equal(x.qpos, y.qpos)
-            np.testing.assert_array_equal(x.qvel, y.qvel)
-            np.testing.assert_array_equal(x.site_xpos, y.site_xpos)
-            assert x.time == y.time
+        _assert_data_equal(native, sync)
         for x, y in zip(native.get_attr("metrics"), sync.get_attr("metrics"), strict=True):
             for p, q in zip(x.arrays(), y.arrays(), strict=True):
                 np.testing.assert_array_equal(p, q)
@@ -184,6 +205,29 @@ def test_keywords_it_does_not_cover_step_env_by_env():
         sync.close()
 
 
+def test_an_arm_the_combined_model_does_not_reproduce_steps_alone(batched_steps):
+    """An env whose own model was changed (here a joint's damping, through get_attr) is stepped in its
+    own model, the others in the combined one: every env stays the single env."""
+    native, sync = _pair(3, **CASES["benchmark"])
+    try:
+        _run_equal(native, sync, 5, seed=6)
+        for venv in (native, sync):
+            venv.get_attr("mj_model")[1].dof_damping[0] = 2.0
+        rng = np.random.default_rng(1)
+        for k in range(40):
+            act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
+            ra, rb = native.step(act), sync.step(act)
+            for x, y in zip(ra[:4], rb[:4], strict=True):
+                np.testing.assert_array_equal(x, y, err_msg=f"step {k}")
+            _assert_infos_equal(ra[4], rb[4], f"step {k}")
+        envs = native.unwrapped._batches[0].venv.envs
+        assert ScaraIsoPathBatch(envs).alone.tolist() == [False, True, False]
+        _assert_data_equal(native, sync)
+    finally:
+        native.close()
+        sync.close()
+
+
 def test_the_array_forms_are_the_single_calls():
     """What the batch computes on arrays of N where the env calls numpy on one env's values (the module
     docstring's list), on this machine's numpy and BLAS: the same bits."""
@@ -196,10 +240,16 @@ def test_the_array_forms_are_the_single_calls():
     jac, b = rng.normal(size=(500, 4, 4)), rng.normal(size=(500, 4))  # _solve's gufunc on a stack
     assert np.array_equal(_solve1(jac, b, signature="dd->d"),
                           [_solve1(j, v, signature="dd->d") for j, v in zip(jac, b, strict=True)])
-    assert _gemv_by_columns(), "the half derivative's gemv on N histories differs: the batch goes per env"
+    for n in (2, 3, 4, 7, 8, 16):
+        assert _gemv_by_columns(n), "the gemv on N histories differs here: the batch goes per env"
     env = ScaraIsoPathEnv()
     w = env.controller.pdd._half._w
     h = rng.normal(0.0, 0.01, (7, 8, 4))
     np.testing.assert_array_equal((w @ h.reshape(7, 32)).reshape(8, 4),
                                   [w @ np.ascontiguousarray(h[:, i]) for i in range(8)])
     assert rrpr_batched._E_SCALE_SQ == 0.01**2
+    envs = [ScaraIsoPathEnv(physics_dt=0.0007, control_dt=0.0028) for _ in range(2)]
+    for e in envs:
+        e.reset(seed=0)
+    clock = ScaraIsoPathBatch(envs).clock  # MuJoCo's time after j steps
+    assert all(clock[j] == physics_time(j, 0.0007) for j in (0, 1, 2, 3, 77, 1000, len(clock) - 1))

@@ -1,9 +1,17 @@
 """ScaraIsoPath-v0 for N envs at once (``core.batched``): the native vector env's batches.
 
 The array forms of ``ScaraIsoPathEnv``'s hooks, each the same arithmetic in the same order (the
-comments name the hook). Each env keeps its own MuJoCo model and data (a payload is a per-env
-model change, and the quill's end stop is a joint-limit constraint: one combined model is not
-bit-identical once a constraint is active); the batch reads their state after each step.
+comments name the hook).
+
+Physics. The N arms are also one MuJoCo model (``combined_model``: each arm its own tree, with its
+env's payload), whose one ``mj_step`` moves each arm exactly as its own model would, at about half
+the cost, as long as no constraint is active: the only one is the quill's joint limit (its end
+stops), and with it active the solver's rows of all arms are solved together and the bits differ.
+So the combined model has no joint limits, and an arm whose quill may reach an end stop within the
+period (a bound on its reach from its velocity and its force), or whose own model the combined
+model does not reproduce, is stepped in its own model for that period and its state copied over.
+An env's own data holds its state whenever the env is read (``_scatter`` steps the last substep
+again in its own model, so that every derived quantity is the single env's too).
 
 What is not element-wise, and how each is kept bit for bit (tests/envs/test_rrpr_batched.py
 holds each on this machine's numpy and OpenBLAS):
@@ -22,6 +30,7 @@ holds each on this machine's numpy and OpenBLAS):
 
 from __future__ import annotations
 
+import copy
 import functools
 
 import mujoco
@@ -31,24 +40,91 @@ from fo_envs.controllers.position_schemes import _solve, _solve1
 from fo_envs.core.batched import BatchedScenario
 from fo_envs.core.controlled_env import MJ_MAXVAL
 from fo_envs.envs.rrpr.env import _E_SCALE, RrprSample
-from fo_envs.envs.rrpr.model import Q3_RANGE
+from fo_envs.envs.rrpr.model import Q3_RANGE, XML_PATH
 
 #: ``_scenario_reward_terms``' divisor, as the env computes it (Python's ``**``: pow)
 _E_SCALE_SQ = _E_SCALE**2
 
 
 @functools.cache
-def _gemv_by_columns() -> bool:
-    """Whether ``w @ H`` with H (7, 4 N) gives in each column block what ``w @ h`` gives on that (7, 4)
+def _gemv_by_columns(n: int) -> bool:
+    """Whether ``w @ H`` with H (7, 4 n) gives in each column block what ``w @ h`` gives on that (7, 4)
     block alone (PDDController's half derivative), on random data here (the kernel's own rounding)."""
     rng = np.random.default_rng(0)
-    for n in (2, 3, 5, 8, 16):
-        for _ in range(20):
+    if n > 1:
+        for _ in range(50):
             w, h = rng.normal(size=7), rng.normal(size=(7, n, 4))
             full = (w @ h.reshape(7, 4 * n)).reshape(n, 4)
             if not all(np.array_equal(full[i], w @ np.ascontiguousarray(h[:, i])) for i in range(n)):
                 return False
     return True
+
+
+@functools.cache
+def _template(n: int) -> mujoco.MjModel:
+    """n copies of rrpr.xml's arm in one model, each its own tree, without joint limits (the quill's end
+    stops: an arm near one is stepped in its own model)."""
+    spec = mujoco.MjSpec()
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    spec.option.timestep = 0.001
+    for i in range(n):
+        arm = mujoco.MjSpec.from_file(str(XML_PATH))
+        for joint in arm.joints:
+            joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+        spec.worldbody.add_frame().attach_body(arm.body("link1"), f"arm{i}_", "")
+    return spec.compile()
+
+
+def combined_model(envs) -> tuple[mujoco.MjModel, np.ndarray]:
+    """The envs' arms in one model (``_template``: arm i's qpos, qvel, ctrl at 4 i .. 4 i + 3, its site E
+    the i-th), each with its env's payload, time step and gravity; and for each env whether its own model
+    is one the combined model's arm does not reproduce (any other change: it is then stepped alone)."""
+    n = len(envs)
+    model = copy.deepcopy(_template(n))
+    e0 = envs[0].mj_model
+    model.opt.timestep, model.opt.gravity[:] = e0.opt.timestep, e0.opt.gravity
+    alone = np.zeros(n, dtype=bool)
+    for i, env in enumerate(envs):
+        own = env.mj_model
+        b = slice(1 + 4 * i, 5 + 4 * i)
+        for name in ("body_mass", "body_ipos", "body_inertia"):  # the payload
+            getattr(model, name)[b] = getattr(own, name)[1:]
+        alone[i] = not _reproduces(model, own, i)
+    mujoco.mj_setConst(model, mujoco.MjData(model))
+    return model, alone
+
+
+#: the fields of a body, joint and dof, actuator, site that the combined model's arm must share with
+#: an env's own model (the quill's limit is checked against the pristine model)
+_SAME = {"body": ("mass", "ipos", "inertia", "iquat", "pos", "quat"),
+         "jnt": ("pos", "axis", "stiffness", "range"), "dof": ("damping", "armature", "frictionloss"),
+         "actuator": ("gear", "gainprm", "biasprm", "ctrlrange", "ctrllimited", "forcerange", "forcelimited"),
+         "site": ("pos",)}
+_OPT = ("timestep", "integrator", "gravity", "wind", "magnetic", "density", "viscosity", "disableflags",
+        "enableflags")
+
+
+@functools.cache
+def _pristine() -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_path(str(XML_PATH))
+
+
+def _reproduces(model: mujoco.MjModel, own: mujoco.MjModel, i: int) -> bool:
+    first = {"body": 1 + 4 * i, "jnt": 4 * i, "dof": 4 * i, "actuator": 4 * i, "site": i}
+    size = {"body": 4, "jnt": 4, "dof": 4, "actuator": 4, "site": 1}
+    if (own.nbody, own.njnt, own.nu, own.nsite) != (5, 4, 4, 1):
+        return False
+    for kind, names in _SAME.items():
+        rows, skip = slice(first[kind], first[kind] + size[kind]), 1 if kind == "body" else 0
+        for name in names:
+            if not np.array_equal(getattr(model, f"{kind}_{name}")[rows],
+                                  getattr(own, f"{kind}_{name}")[skip:skip + size[kind]]):
+                return False
+    if any(not np.array_equal(getattr(model.opt, k), getattr(own.opt, k)) for k in _OPT):
+        return False
+    p = _pristine()
+    return all(np.array_equal(getattr(own, k), getattr(p, k))
+               for k in ("jnt_limited", "jnt_margin", "jnt_range"))
 
 
 class ScaraIsoPathBatch(BatchedScenario):
@@ -79,10 +155,23 @@ class ScaraIsoPathBatch(BatchedScenario):
         self.kp, self.kd, self.khd = (np.stack([getattr(c, k) for c in pdds]) for k in ("kp", "kd", "khd"))
         self.pdd_dt = pdds[0].dt
         self.w = pdds[0]._half._w
-        self.by_columns = _gemv_by_columns()
+        self.by_columns = _gemv_by_columns(n)
         # MuJoCo's memory each env's step reads (live views, valid while each env's mj_data is)
         self.views = [(e._ctrl, e._warning_number, e.mj_data.qpos[e.arm._qsel],
                        e.mj_data.qvel[e.arm._vsel], e.mj_data.site_xpos[e.arm._site_e]) for e in envs]
+        steps = int(max(max(e.n_steps for e in envs), 1))
+        # the arms in one model; the quill's stroke and mass
+        self.model, self.alone = combined_model(envs)
+        self.data = mujoco.MjData(self.model)
+        self.sub = e0.n_substeps
+        self.stroke = tuple(float(v) for v in e0.mj_model.jnt_range[2])
+        self.m_quill = self.model.body_mass[3::4] + self.model.body_mass[4::4]  # links 3 and 4 of each arm
+        self.gravity = float(np.abs(self.model.opt.gravity).sum())
+        self.fresh = np.ones(n, dtype=bool)  # env i's own data holds its state
+        # MuJoCo's clock after j physics steps from 0, clock[j] (it adds physics_dt at each step; the
+        # accumulation is sequential): an arm's own data time, set when it is stepped alone again
+        self.clock = np.concatenate([[0.0], np.add.accumulate(np.full(steps * self.sub, e0.physics_dt))])
+        self.last_start = None  # the combined data at the start of the last substep
         # the arrays of the state (gathered per env)
         self.qt, self.qv, self.site = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 3))
         self.q = np.zeros((n, 4))  # measured_joint_positions
@@ -97,7 +186,6 @@ class ScaraIsoPathBatch(BatchedScenario):
         self.vertices, self.directions = np.zeros((n, 5, 3)), np.zeros((n, 4, 3))
         self.t_vertex, self.speed = np.zeros((n, 5)), np.zeros(n)
         self.t_move, self.duration = np.zeros(n), np.zeros(n)
-        steps = int(max(max(e.n_steps for e in envs), 1))
         self.rec_e, self.rec_u = np.zeros((n, steps, 3)), np.zeros((n, steps, 4))
         self.info_columns = {k: np.array([getattr(e, k) for e in envs], dtype=object)
                              for k in ("scheme", "gain_set")}
@@ -108,10 +196,17 @@ class ScaraIsoPathBatch(BatchedScenario):
         env = self.envs[i]
         d = env.mj_data
         self.qt[i], self.qv[i], self.site[i] = self.views[i][2:]
-        # the inputs no step of this env writes (the batch is rebuilt after anything that could)
+        rows = slice(4 * i, 4 * i + 4)
+        self.data.qpos[rows], self.data.qvel[rows] = self.qt[i], self.qv[i]
+        self.data.qacc_warmstart[rows] = d.qacc_warmstart
+        self.fresh[i] = True
+        # the inputs no step of this env writes (the batch is rebuilt after anything that could); the
+        # combined model has none: an env with some is stepped alone
         dot = mujoco.mju_dot
         f, x = d.qfrc_applied, d.xfrc_applied.ravel()
         self.inputs_fine[i] = dot(f, f) + dot(x, x) <= 0.5 * MJ_MAXVAL**2
+        if f.any() or x.any():
+            self.alone[i] = True
         path = env.path  # A' and four segments, in either order
         self.vertices[i], self.directions[i], self.t_vertex[i] = path.vertices, path.directions, path.t_vertex
         self.speed[i], self.t_move[i], self.duration[i] = path.speed, path.t_move, path.duration
@@ -131,6 +226,17 @@ class ScaraIsoPathBatch(BatchedScenario):
 
     def _scatter(self, i):
         env = self.envs[i]
+        d = env.mj_data
+        if not self.fresh[i]:
+            # the last substep again, in its own model from the combined model's state before it: its
+            # state and every derived quantity (of that substep's stages) are then the single env's
+            rows = slice(4 * i, 4 * i + 4)
+            q, v, w = self.last_start
+            d.qpos[:], d.qvel[:], d.qacc_warmstart[:] = q[rows], v[rows], w[rows]
+            d.ctrl[:] = self.data.ctrl[rows]
+            d.time = self.clock[int(self.step_count[i]) * self.sub - 1]
+            mujoco.mj_step(env.mj_model, d)
+            self.fresh[i] = True
         env.measured_joint_positions = self.q[i].copy()
         env.sample = RrprSample(t=float(self.sample_t[i]), x_d=self.x_d[i].copy(), v_d=self.v_d[i].copy(),
                                 measured_error=self.me[i].copy(), error=self.err[i].copy(),
@@ -155,28 +261,60 @@ class ScaraIsoPathBatch(BatchedScenario):
         self.rec_u[rows, self.step_count] = act
 
     def _batch_advance(self, act):
-        """The base's ``_advance_physics`` of each env's own model (the env does not override it), with
-        ``ControlledEnv.step``'s checks: MuJoCo's warnings, then the state and inputs (``_state_fine``'s
-        sound pre-check on the arrays; ``_state_problem`` decides when it fails)."""
+        """The base's ``_advance_physics`` (the env does not override it) of every arm: those whose quill
+        stays clear of its end stops over the period in the combined model, the others in their own
+        (then the state is copied into the combined model), with ``ControlledEnv.step``'s checks: MuJoCo's
+        warnings, then the state and inputs (``_state_fine``'s sound pre-check on the arrays;
+        ``_state_problem`` decides when it fails). A warning of the combined model, or a non-finite arm
+        in it, is not attributed: those arms' periods are stepped again in their own models."""
         self._batch_record(act, None)
+        d, n = self.data, self.n
+        q0, v0, w0 = d.qpos.copy(), d.qvel.copy(), d.qacc_warmstart.copy()
+        # the quill's reach over the period, from |qacc_3| <= |tau_3| / m + |g| (its axis is the revolute
+        # axes' direction: no coupling in M, no velocity term; m the mass of links 3 and 4), doubled
+        dt = self.control_dt
+        reach = dt * (np.abs(v0[2::4]) + dt * (2.0 * (np.abs(act[:, 2]) / self.m_quill + self.gravity) + 1.0))
+        lo, hi = self.stroke
+        alone = self.alone | ~((q0[2::4] - reach > lo + 1e-9) & (q0[2::4] + reach < hi - 1e-9))
         problems = {}
-        qt, qv, site = self.qt, self.qv, self.site
-        for i, (env, views) in enumerate(zip(self.envs, self.views, strict=True)):
-            ctrl, warnings, qpos, qvel, site_e = views
+        if not alone.all():
+            before = d.warning.number.tolist()
+            d.ctrl[:] = act.ravel()
+            if self.sub > 1:
+                mujoco.mj_step(self.model, d, nstep=self.sub - 1)
+            self.last_start = (d.qpos.copy(), d.qvel.copy(), d.qacc_warmstart.copy())  # for _scatter
+            mujoco.mj_step(self.model, d)
+            if d.warning.number.tolist() != before:
+                alone = np.ones(n, dtype=bool)  # MuJoCo may have reset the combined data: restore it
+                d.qpos[:], d.qvel[:], d.qacc_warmstart[:] = q0, v0, w0
+            else:
+                qt, qv = d.qpos.reshape(n, 4), d.qvel.reshape(n, 4)
+                alone |= ~(np.isfinite(qt).all(axis=1) & np.isfinite(qv).all(axis=1))
+        site = d.site_xpos.copy()
+        for i in np.flatnonzero(alone).tolist():
+            env = self.envs[i]
+            ctrl, warnings, qpos, qvel, site_e = self.views[i]
+            rows = slice(4 * i, 4 * i + 4)
+            od = env.mj_data
+            if not self.fresh[i]:  # its own data holds an older state: the period's start
+                qpos[:], qvel[:], od.qacc_warmstart[:] = q0[rows], v0[rows], w0[rows]
+                od.time = self.clock[int(self.step_count[i]) * self.sub]
             before = warnings.tolist()
             ctrl[:] = act[i]
-            mujoco.mj_step(env.mj_model, env.mj_data, nstep=env.n_substeps)
+            mujoco.mj_step(env.mj_model, od, nstep=env.n_substeps)
+            d.qpos[rows], d.qvel[rows], d.qacc_warmstart[rows] = qpos, qvel, od.qacc_warmstart
+            site[i] = site_e
             if warnings.tolist() != before:
                 cause = env._warning_problem(np.array(before)[env._DIVERGENCE_WARNINGS])
                 if cause is not None:
                     problems[i] = cause
-                    continue
-            qt[i], qv[i], site[i] = qpos, qvel, site_e
+        self.fresh = alone  # the arms stepped alone: their own data holds the state
+        self.qt, self.qv, self.site = d.qpos.reshape(n, 4).copy(), d.qvel.reshape(n, 4).copy(), site
         # |ctrl| <= command_limit (the applied command was clipped at it), the other inputs as gathered
-        fine = (np.isfinite(qt).all(axis=1) & np.isfinite(qv).all(axis=1) & self.inputs_fine
+        fine = (np.isfinite(self.qt).all(axis=1) & np.isfinite(self.qv).all(axis=1) & self.inputs_fine
                 & ((act * act).sum(axis=1) <= 0.5 * MJ_MAXVAL**2))
         for i in np.flatnonzero(~fine).tolist():
-            if i not in problems:
+            if i not in problems:  # an arm that is not fine was stepped alone (above)
                 cause = self.envs[i]._state_problem()
                 if cause is not None:
                     problems[i] = cause

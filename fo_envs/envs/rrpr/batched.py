@@ -164,7 +164,7 @@ class ScaraIsoPathBatch(BatchedScenario):
         self.model, self.alone = combined_model(envs)
         self.data = mujoco.MjData(self.model)
         self.sub = e0.n_substeps
-        self.stroke = tuple(float(v) for v in e0.mj_model.jnt_range[2])
+        self.stroke = tuple(float(v) for v in _pristine().jnt_range[2])  # an arm with another is alone
         self.m_quill = self.model.body_mass[3::4] + self.model.body_mass[4::4]  # links 3 and 4 of each arm
         self.gravity = float(np.abs(self.model.opt.gravity).sum())
         self.fresh = np.ones(n, dtype=bool)  # env i's own data holds its state

@@ -29,8 +29,11 @@ CASES = {
     "noise, measured apd, clip, pushing damper": (
         dict(duration=0.02, break_time=0.006, sensor_noise_std=1e-3, apd_structure_at="measured",
              apd_on_infeasible="clip", damper_may_push=True, broken_cable="random"), (-1.5, 1.5)),
+    "nmpc horizon 3": (dict(duration=0.02, break_time=0.004, nmpc_horizon=3, nmpc_blocks=2, nmpc_w_target=1.0,
+                            nmpc_w_static=1e-4), (-1.5, 1.5)),
     # the bottom cables pull hard and the top ones not at all: the platform crashes into the ground
-    "crash": (dict(duration=0.2, start=(0.0, 0.04), break_time=0.01, action_mode="direct", slack_penalty=2.0),
+    # (after ~160 steps)
+    "crash": (dict(duration=0.1, start=(0.0, 0.03), break_time=0.01, action_mode="direct", slack_penalty=2.0),
               ((-1.2, -1.2, 0.8, 0.8), (0.1, 0.1, 1.5, 1.5))),
 }
 
@@ -74,7 +77,7 @@ def _run_equal(native, sync, n_steps, seed, low=-1.5, high=1.5, seen=None):
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
 def test_batch_equals_single_envs(case, mode):
     kw, (low, high) = CASES[case]
-    n, n_steps = {"benchmark": (3, 300), "crash": (2, 400)}.get(case, (4, 90))
+    n, n_steps = {"benchmark": (3, 250), "crash": (2, 250)}.get(case, (4, 90))
     native, sync = _pair(n, mode, **kw)
     seen = dict.fromkeys(("terminated", "failed", "apd_faulted"), False)
     try:

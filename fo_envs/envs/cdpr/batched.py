@@ -151,7 +151,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
 
     # ---- the hooks ----------------------------------------------------------------------
     def _batch_actuator_command(self, u):  # _actuator_command: clip to [0, f_max]; the broken drive idles
-        f = np.clip(u, 0.0, self.f_max)
+        f = u.clip(0.0, self.f_max)  # np.clip
         if self.nmpc_mode and self.failed.any():
             f = np.where(self.broken, 0.0, f)
         return f
@@ -200,7 +200,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         counts over the steps are then taken on an array of the forces (``_peak_and_slack``)."""
         n_sub = self.sub
         step = mujoco.mj_step
-        history = []  # per env, the forces at each physics step
+        history = []  # the forces of each env at each physics step, flat (one list converts faster)
         for env, tq in zip(self.envs, torque.tolist(), strict=True):
             rob = env.robot
             queue = rob._queue + [tq] * n_sub
@@ -210,7 +210,6 @@ class CableFailureRecoveryBatch(BatchedScenario):
             r_d, damping, kc, may_push = rob._r_d, rob._damping, rob._kc, rob._may_push
             cables = rob._cables
             crashed = rob.crashed
-            forces = []
             for k in range(n_sub):
                 x, y, *theta = qpos.tolist()
                 vx, vy, *thetad = qvel.tolist()
@@ -238,10 +237,9 @@ class CableFailureRecoveryBatch(BatchedScenario):
                 step(m, d)
                 if d.ncon > 0:
                     crashed = True
-                forces.append(f)
+                history += f
             rob.crashed = crashed
-            history.append(forces)
-        self._peak_and_slack(np.array(history))
+        self._peak_and_slack(np.array(history).reshape(self.n, n_sub, -1))
 
     def _peak_and_slack(self, f):
         """From the forces ``f`` (N, physics steps, cables): ``CableRobot.advance``'s peak force and
@@ -352,6 +350,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
                     l_meas[i] = l_meas[i] + self.envs[i].np_random.normal(0.0, self.noise[i], 4)
             f_apd = self._apd(l_meas, ld_meas, t, apd, skip)
             f = f_apd if apd.all() else np.where(apd[:, None], f_apd, f)
+        self.sew = self._in_sew()  # in_sew() of the new measurement: the reward and the observation read it
         return f
 
     def _apd(self, l_meas, ld_meas, t, apd, skip):
@@ -414,7 +413,6 @@ class CableFailureRecoveryBatch(BatchedScenario):
         sums += per_cable[:, :, 2]
         sums += per_cable[:, :, 3]
         slack, peak, effort = sums
-        self.sew = self._in_sew()
         failed = self.failed
         if failed.any():
             v = self.qvel

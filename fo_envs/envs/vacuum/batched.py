@@ -85,6 +85,7 @@ class VacuumGripperGraspBatch(BatchedScenario):
         self.lost_time, self.onset_time = np.full(n, np.nan), np.full(n, np.nan)
         self.hist = np.zeros((n, self.hist_len))  # the slip window, right-aligned: its last hist_n[i] entries
         self.hist_n = np.zeros(n, dtype=np.int64)
+        self.hist_full = False  # every env's window full
         # the env's measurement (VacuumMeasurement: q[0], alpha[0], mvf) and the law of its episode
         self.meas_q, self.meas_alpha, self.meas_mvf = np.zeros(n), np.zeros(n), np.zeros(n)
         self.theta_f = np.zeros(n)
@@ -113,6 +114,7 @@ class VacuumGripperGraspBatch(BatchedScenario):
         self.lost_time[i], self.onset_time[i] = sim.lost_time, sim.onset_time
         h = list(sim._tang_hist)
         self.hist_n[i] = len(h)
+        self.hist_full = bool((self.hist_n == self.hist_len).all())
         self.hist[i] = 0.0
         if h:
             self.hist[i, self.hist_len - len(h):] = h
@@ -242,20 +244,22 @@ class VacuumGripperGraspBatch(BatchedScenario):
         # the window: hist.append(float(np.add.reduce(tang)) / len(tang)); a full one drops its oldest
         self.hist[:, :-1] = self.hist[:, 1:]
         self.hist[:, -1] = np.add.reduce(tang, axis=1) / self.k
-        self.hist_n = np.minimum(self.hist_n + 1, self.hist_len)
-        full = self.hist_n == self.hist_len
-        if full.all():
+        if self.hist_full:  # every window full: the usual case, after an episode's first 10 ms
             self.slip_rate = (self.hist[:, -1] - self.hist[:, 0]) / self.span_full
         else:
+            self.hist_n = np.minimum(self.hist_n + 1, self.hist_len)
+            full = self.hist_n == self.hist_len
             self.slip_rate = np.where(full, (self.hist[:, -1] - self.hist[:, 0]) / self.span_full, 0.0)
+            self.hist_full = bool(full.all())
         most = np.maximum.reduce(tang, axis=1)
         self.slip = np.where(most > self.slip, most, self.slip)  # Python's max(slip, most)
         wrench = np.empty((self.n, 6))
         f = wrench[:, :3] = fv[:, None] * (ro @ self.normal_sum[:, :, None])[:, :, 0]
         a = self.xpos[:, self.o] - self.xipos[:, self.o]  # offset; then mvf.cross3(offset, f_tot)
-        cross = np.stack([a[:, 1] * f[:, 2] - a[:, 2] * f[:, 1], a[:, 2] * f[:, 0] - a[:, 0] * f[:, 2],
-                          a[:, 0] * f[:, 1] - a[:, 1] * f[:, 0]], axis=1)
-        wrench[:, 3:] = fv[:, None] * (ro @ self.pxn_sum[:, :, None])[:, :, 0] + cross
+        wrench[:, 3] = a[:, 1] * f[:, 2] - a[:, 2] * f[:, 1]
+        wrench[:, 4] = a[:, 2] * f[:, 0] - a[:, 0] * f[:, 2]
+        wrench[:, 5] = a[:, 0] * f[:, 1] - a[:, 1] * f[:, 0]
+        wrench[:, 3:] += fv[:, None] * (ro @ self.pxn_sum[:, :, None])[:, :, 0]  # a sum of two: either order
         return wrench
 
     def _batch_advance(self, act):

@@ -164,6 +164,7 @@ class ScaraTrackingEnv(ControlledEnv):
     """
 
     controllers = SCARA_CONTROLLERS
+    batched = "fo_envs.envs.scara.batched:ScaraTrackingBatch"
     default_controller = "kdhd"
     command_names = ("tau_1", "tau_2", "tau_3", "tau_4")
     obs_fields = (

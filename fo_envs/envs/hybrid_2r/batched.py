@@ -62,7 +62,7 @@ class _Env:
         # the loops' last outputs, the measurement, the errors, the reference and J_c at t_k
         "fx", "fy", "idle_p", "idle_f", "pd_prev", "pd_first", "pi_int", "pos_out", "force_out",
         "q1", "q2", "qd1", "qd2", "xc", "yc", "fc", "yc_true", "e_y", "e_f", "de_y", "de_f", "y_d", "f_d",
-        "jac", "row", "rec", "prior", "cl", "scale",
+        "jac", "row", "rec", "prior", "cl", "scale", "mj",
     )
 
 
@@ -85,6 +85,7 @@ class HybridForce2RBatch(BatchedScenario):
                 raise RuntimeError(f"the envs of a batch must have one kind of hybrid controller: {kinds}")
         self.result = None  # the step's rows (N, 15 + 19), from _advance
         self.cost_keys: list[tuple[str, ...]] = [()] * len(envs)  # the cost terms each env has summed
+        self.usual_left: int | None = None  # the usual steps ahead (``step``; None: to be counted)
         super().__init__(envs)
 
     @staticmethod
@@ -96,6 +97,11 @@ class HybridForce2RBatch(BatchedScenario):
         s.kin = (p.r1, p.r2, -p.r1, -p.r2, *arm._frame, float(env.surface.theta), p.g, (p.m1 + p.m2) * p.r1,
                  p.m2 * p.r2)
         s.noise = float(env.sensor_noise_std)
+        # the MuJoCo model and data, and the env's views of its data (bound once: ControlledEnv's
+        # _bind_data_views) that the physics loop reads
+        _, qfrc, xfrc = env._input_views
+        s.mj = (env.mj_model, env.mj_data, env.n_substeps, env._warning_number, env._ctrl, *env._state_views,
+                qfrc, xfrc)
         s.iq = arm._q_index
         s.iv = tuple(int(j) for j in arm._v)
         s.im = s.iq if env.joint_model == "ideal" else tuple(int(j) for j in arm._qm)
@@ -125,6 +131,7 @@ class HybridForce2RBatch(BatchedScenario):
     def gather(self, i):
         super().gather(i)
         self.cost_keys[i] = tuple(self.envs[i]._cost_sums)
+        self.usual_left = None  # its step count, or its being ready, may have changed
 
     def scatter(self, i):
         super().scatter(i)
@@ -198,8 +205,12 @@ class HybridForce2RBatch(BatchedScenario):
         non-finite result), is the base's: ``BatchedScenario.step`` itself, or its ``_finish_each``."""
         a = np.asarray(actions, dtype=float)
         n = self.n
-        if (a.shape != self.classical.shape or self.limit is not None or not self.ready.all()
-                or (self.step_count + 1 >= self.n_steps).any() or not math.isfinite(sum(a.ravel().tolist()))):
+        if self.usual_left is None:  # how many usual steps are ahead: until the first env's last step
+            self.usual_left = (int((self.n_steps - self.step_count).min()) - 1
+                               if self.ready.all() and self.limit is None else 0)
+        if (self.usual_left <= 0 or a.shape != self.classical.shape
+                or not math.isfinite(sum(a.ravel().tolist()))):  # a NaN or an inf: the base raises
+            self.usual_left = None
             return super().step(actions)
         rows = zip(self.st, a.tolist(), strict=True)
         if self.residual:  # c + s clip(a): the env's own floats (core.floats.clip is np.clip's bits)
@@ -221,7 +232,9 @@ class HybridForce2RBatch(BatchedScenario):
         if problems or not (math.isfinite(r.sum()) and math.isfinite(obs.sum(dtype=float))):
             sane = (np.isfinite(reward) & np.isfinite(obs).all(axis=1)
                     & np.isfinite(self.classical).all(axis=1))
+            self.usual_left = None
             return self._finish_each(act, problems, terms, reward, np.zeros(n, dtype=bool), obs, sane)
+        self.usual_left -= 1
         return obs, reward, np.zeros(n, dtype=bool), np.zeros(n, dtype=bool), self._fast_infos(act, terms)
 
     def _torques(self, us: list) -> list:
@@ -250,19 +263,21 @@ class HybridForce2RBatch(BatchedScenario):
         dt = self.control_dt
         for i, (env, s, u, a, k) in enumerate(zip(self.envs, self.st, us, taus, self.step_count.tolist(),
                                                   strict=True)):
+            model, data, substeps, warnings, ctrl, qpos, qvel, f_, x_ = s.mj
             # _scenario_record(u, t_k): the reference and the state the last measurement saw
             s.rec.append((s.y_d - s.yc_true, s.f_d - s.fc, a[0], a[1], s.yc_true - s.yc_op, s.fc))
-            before = env._warning_number.tolist()
-            env._ctrl[:] = a
-            step(env.mj_model, env.mj_data, nstep=env.n_substeps)
+            before = warnings.tolist()
+            a1, a2 = a
+            ctrl[0], ctrl[1] = a1, a2  # two scalar stores: a third of a slice store's cost
+            step(model, data, nstep=substeps)
             cause = None
-            if env._warning_number.tolist() != before:
+            if warnings.tolist() != before:
                 cause = env._warning_problem(np.array(before)[env._DIVERGENCE_WARNINGS])
-            qpos, qvel = env._state_views
             qp, qv = qpos.tolist(), qvel.tolist()
-            if cause is None:  # _state_fine, on the lists read here (else _state_problem decides)
-                c_, f_, x_ = env._input_views
-                if not (isfinite(sum(qp) + sum(qv)) and dot(c_, c_) + dot(f_, f_) + dot(x_, x_) <= limit):
+            if cause is None:  # _state_fine, on the lists read here (else _state_problem decides); the
+                # control's squares from its floats (the bound's margin is far wider than any rounding)
+                squares = a1 * a1 + a2 * a2 + dot(f_, f_) + dot(x_, x_)
+                if not (isfinite(sum(qp) + sum(qv)) and squares <= limit):
                     cause = env._state_problem()
             if cause is None:
                 s.row = self._env_step(env, s, qp, qv, a, (k + 1) * dt)
@@ -288,7 +303,13 @@ class HybridForce2RBatch(BatchedScenario):
             q1, q2 = l1, l2
         v1, v2 = s.iv
         qd1, qd2 = qv[v1], qv[v2]
-        fc = env.arm.contact_force()
+        arm = env.arm  # Hybrid2RArm.contact_force: the sum of the contacts' normal forces, from 0.0
+        d, res, force = arm.data, arm._contact_result, mujoco.mj_contactForce
+        f = 0.0
+        for j in range(d.ncon):
+            force(arm.model, d, j, res)
+            f += res[0]
+        fc = float(f)
         # constrained_position: tip_xy, then n_x x + n_y y, t_x x + t_y y
         q12 = q1 + q2
         c1, c12 = cos(q1), cos(q12)
@@ -351,13 +372,14 @@ class HybridForce2RBatch(BatchedScenario):
         m1, m2 = s.im
         xc_op, yc_op, q1_op, q2_op, preload, duration = s.op
         s.cl = (u1c, u2c)
-        lost, over = float(fc <= 0.0), float(fc > limit)
+        # float() of the comparisons
+        lost, over, pulse = 1.0 if fc <= 0.0 else 0.0, 1.0 if fc > limit else 0.0, 1.0 if on else 0.0
         # the row: classical command, reward terms, cost terms, the cost (float(sum(...)) of the cost
         # terms), the reward (sum(terms.values()), from 0), F_c, then _scenario_obs_values
         return (u1c, u2c, tracking, effort, contact, peak, lost, over, 0.0 + lost + over,
                 0.0 + tracking + effort + contact + peak, fc,
                 e_y, de_y, e_f, de_f, yc - yc_op, xc - xc_op, fc, q1 - q1_op, q2 - q2_op, qd1, qd2,
-                qp[m1] - l1, qp[m2] - l2, u1c, u2c, y_d - yc_op, f_d - preload, float(on), t / duration)
+                qp[m1] - l1, qp[m2] - l2, u1c, u2c, y_d - yc_op, f_d - preload, pulse, t / duration)
 
     def _batch_classical_command(self):
         return self.result[:, _CLASSICAL]

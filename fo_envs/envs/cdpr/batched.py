@@ -56,10 +56,12 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.force_penalty, self.crash_penalty = col("force_penalty"), col("crash_penalty")
         self.effort_weight, self.duration = col("effort_weight"), col("duration")
         self.noise = [e.sensor_noise_std for e in envs]
+        self.noisy = [i for i, std in enumerate(self.noise) if std > 0]
         self.nominal_start = np.stack([e.nominal_start for e in envs])
         self.vector_law = n >= self.vector_law_from
         # per env, set at its reset (read again in _gather)
         self.t_break_eps = np.zeros(n)  # t_break - 1e-12, the break test's threshold
+        self.break_at = np.zeros(n)  # the same, inf once broken
         self.t_break = np.zeros(n)
         self.broken = np.zeros((n, 4), dtype=bool)
         self.failed = np.zeros(n, dtype=bool)
@@ -136,6 +138,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         rob = self.envs[i].robot
         self.broken[i] = rob.broken
         self.failed[i] = rob.any_broken
+        self.break_at[i] = np.inf if rob.any_broken else self.t_break_eps[i]  # the break test's threshold
         self.slack_den[i] = self.sub * sum(not b for b in rob.broken.tolist())
         for c, (bx, by, l0, ld, alive) in enumerate(rob._cables):
             self.b[i, :, c], self.l0[i, c], self.ld[i, c], self.alive[i, c] = (bx, by), l0, ld, alive
@@ -311,8 +314,8 @@ class CableFailureRecoveryBatch(BatchedScenario):
         q, v = self.qpos, self.qvel
         skip = self._problems  # diverged: the env computes no command (nor draws noise)
         # the break (rare): the env's own calls, in its order
-        breaking = ~self.failed & (t >= self.t_break_eps)
-        for i in np.flatnonzero(breaking).tolist():
+        breaking = t >= self.break_at
+        for i in np.flatnonzero(breaking).tolist() if breaking.any() else ():
             if i in skip:
                 continue
             env = self.envs[i]
@@ -326,14 +329,14 @@ class CableFailureRecoveryBatch(BatchedScenario):
                 env.nmpc.start(keep, last[keep], target=target)
             self._robot_flags(i)
         r_meas = q[:, 0:2].copy()  # the pose measurement
-        noisy = [i for i in range(n) if self.noise[i] > 0 and i not in skip]
+        noisy = [i for i in self.noisy if i not in skip] if skip else self.noisy
         for i in noisy:
             r_meas[i] += self.envs[i].np_random.normal(0.0, self.noise[i], 2)
         self.measured = r_meas
         f = np.zeros((n, 4))
-        nmpc = self.failed & self.nmpc_mode
+        nmpc = self.failed if self.nmpc_mode else np.zeros(n, dtype=bool)
         apd = ~nmpc
-        for i in np.flatnonzero(nmpc).tolist() if self.nmpc_mode else ():
+        for i in np.flatnonzero(nmpc).tolist() if self.nmpc_mode and nmpc.any() else ():
             if i in skip:
                 continue
             env = self.envs[i]
@@ -367,7 +370,8 @@ class CableFailureRecoveryBatch(BatchedScenario):
                                        r_meas=self.measured[i], t=float(t[i]))
                 self.faulted[i] = env.apd.faulted
             return f
-        f_pd = self.kp * (l_meas - self.l_free0) + self.kd * (ld_meas - zero)
+        # kp (l - l_D) + kd (l' - l_D'), l_D' = 0 (x - 0.0 is x, bit for bit)
+        f_pd = self.kp * (l_meas - self.l_free0) + self.kd * ld_meas
         w = np.matmul(self.at, f_pd[:, :, None])[:, :, 0] + self.w_ff  # at @ f_pd + m (a_D - g)
         f = self.fm + np.matmul(self.pinv, (w - self.at_fm)[:, :, None])[:, :, 0]
         ok = ((f >= self.apd_lo) & (f <= self.apd_hi)).all(axis=1)

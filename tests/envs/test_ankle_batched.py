@@ -26,17 +26,16 @@ register_all()
 
 ID = "fo_envs/CableAnkleRehab-v0"
 SHORT = FlexionExercise(amplitude_deg=-20.0, t_move=0.3, t_hold=0.2)  # 50 steps
-#: short episodes (the benchmark's drawn move time is 5-12 s: at 10 Hz 52-122 steps); direct mode's
-#: strong actions leave the range of motion, ending episodes early while the others go on
+#: short episodes (the benchmark's drawn move time is 5-12 s: at 10 Hz 52-122 steps of 100 physics steps);
+#: direct mode's strong actions leave the range of motion, ending episodes early while the others go on
+FAST = dict(control_dt=0.1, physics_dt=1e-3, exercise=FlexionExercise(t_hold=0.2))
 CASES = {
     "paper": dict(exercise=SHORT),
     "paper, direct": dict(exercise=SHORT, action_mode="direct"),
-    "benchmark": dict(task="benchmark", control_dt=0.1, exercise=FlexionExercise(t_hold=0.2)),
-    "benchmark, direct": dict(task="benchmark", control_dt=0.1, exercise=FlexionExercise(t_hold=0.2),
-                              action_mode="direct"),
+    "benchmark": dict(task="benchmark", **FAST),
+    "benchmark, direct": dict(task="benchmark", action_mode="direct", **FAST),
     "resistive, noise": dict(mode="resistive", exercise=SHORT, sensor_noise_std=2e-5),
-    "cooperative, benchmark": dict(mode="cooperative", task="benchmark", control_dt=0.1,
-                                   exercise=FlexionExercise(t_hold=0.2)),
+    "cooperative, benchmark": dict(mode="cooperative", task="benchmark", **FAST),
 }
 
 
@@ -82,11 +81,16 @@ def test_batch_equals_single_envs(case, autoreset):
     try:
         batch = native.unwrapped._batches[0].venv
         assert batch.batched is CableAnkleRehabBatch
-        ended = _run_equal(native, sync, 130, seed=3)
+        ended = _run_equal(native, sync, 110, seed=3)
         assert ended >= 2, "the run should cross episode ends"
     finally:
         native.close()
         sync.close()
+
+
+def _push(t, phi, phi_exercise):
+    """A patient that is not a ``Patient`` (the env calls it; so does the batch, per env)."""
+    return [0.0, 0.2 + 0.1 * np.sin(7.0 * t) + 0.5 * (phi_exercise - phi), 0.0]
 
 
 #: keywords whose work the batch hands to each env: the printed geometry's poses without force closure
@@ -96,6 +100,7 @@ RARER = {
     "printed geometry": dict(geometry="printed", exercise=SHORT),
     "stiffness, no feed-forward": dict(ankle_stiffness=0.2, feedforward=False, terminate_on_rom=False,
                                        exercise=SHORT, action_mode="direct"),
+    "a patient function": dict(patient=_push, exercise=SHORT, mode="resistive"),
     "patient, rom": dict(patient=Patient(moment=(0.01, 0.1, 0.0), intent_gain=2.0, tremor_amplitude=0.05,
                                          spasm_time=0.1, spasm_moment=0.3), exercise=SHORT,
                          rom_deg={"phi": (-30, 10), "theta": (-5, 5), "alpha": (-5, 5)}),
@@ -244,6 +249,10 @@ def test_stacked_model_functions_are_the_models_row_by_row():
         _bits_equal(e[i], ei, "rate matrix")
     _bits_equal(B.angles_from_rotations(r), np.array([angles_from_rotation(x) for x in r]), "angles")
     foot, shank = np.stack([geom.foot_points] * k), np.stack([geom.shank_points] * k)
+    a, b = geom.shank_points, geom.foot_points
+    const = np.stack([(a * a).sum(1) + (b * b).sum(1)] * k)
+    lengths = np.array([geom.cable_lengths(x) for x in r])
+    _bits_equal(B.cable_lengths(const, shank, foot, r), lengths, "cable_lengths")
     pt, qt = B.structure_matrices(foot, shank, r)
     f, mm = B.external_wrenches(np.stack([geom.foot_com] * k), np.full(k, geom.foot_mass), np.zeros(k), r, m)
     out, feasible = B.statics(pt, qt, f, mm, np.full(k, 2.0))
@@ -251,6 +260,7 @@ def test_stacked_model_functions_are_the_models_row_by_row():
     for i in range(k):
         p1, q1 = geom.structure_matrices(r[i])
         _bits_equal(pt[i], p1, "P^T")
+        assert pt[i].strides == p1.strides and qt[i].strides == q1.strides  # BLAS's path on them
         _bits_equal(qt[i], q1, "Q^T")
         f1, m1 = geom.gravity_wrench(r[i])
         _bits_equal(f[i], f1, "F_ext")

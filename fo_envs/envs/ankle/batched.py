@@ -20,17 +20,33 @@ sensor noise from the env's generator.
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
 from fo_envs.core.batched import BatchedScenario
 from fo_envs.core.floats import square_as_pow
-from fo_envs.envs.ankle.env import _DEG, CableMeasurement, SafetySample
+from fo_envs.envs.ankle.env import _DEG, CableMeasurement, Patient, SafetySample
 from fo_envs.envs.ankle.model import _RX0, _RY0, passive_moment
 
 _Z = np.array([0.0, 0.0, 1.0])
+#: the cross product's index pattern: (a x b)_j = a_next(j) b_prev(j) - a_prev(j) b_next(j)
+_NEXT, _PREV = [1, 2, 0], [2, 0, 1]
 #: the samples' columns (``_scenario_record``): t, q, q_ref, T, T ideal, load, load ideal, l, l_des, m, u
 N_SAMPLE = 32
+
+
+#: what a row left out (an env whose physics went wrong) gets
+_NO_PLAN = {"tensions": np.zeros(4), "ankle_load": 0.0}
+_NO_LENGTHS = np.zeros(4)
+
+
+def _row_bytes(x: np.ndarray) -> list[bytes]:
+    """``x[i].tobytes()`` of each row of a float array (N, k): slices of one ``tobytes``."""
+    x = np.ascontiguousarray(x, dtype=float)
+    b, w = x.tobytes(), x.shape[1] * 8
+    return [b[j:j + w] for j in range(0, len(b), w)]
 
 
 # ---- the model's functions on stacks of poses (model.py), row by row the same numbers -----------
@@ -83,11 +99,26 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``model._cross`` of each row: the same products and differences."""
-    out = np.empty(a.shape)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    out = np.empty(a.shape)  # C-ordered (see structure_matrices)
+    np.subtract(a[:, _NEXT] * b[:, _PREV], a[:, _PREV] * b[:, _NEXT], out=out)
     return out
+
+
+def _solve(e: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(e[i], b[i])`` of each row (its gufunc for a vector right-hand side, stacked)."""
+    with np.errstate(call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"):
+        return np.linalg._umath_linalg.solve1(e, b, signature="dd->d")
+
+
+def _singular(err, flag):
+    raise np.linalg.LinAlgError("Singular matrix")
+
+
+def cable_lengths(const: np.ndarray, shank: np.ndarray, foot: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``AnkleGeometry.cable_lengths`` of each row: (K, 4). ``const`` is each geometry's
+    ``(a * a).sum(1) + (b * b).sum(1)`` (computed on the env's own arrays); the stacked einsum sums
+    each row's 3 products as the env's einsum does (not left to right: the test holds it)."""
+    return np.sqrt(const - 2.0 * np.einsum("kij,kij->ki", shank, foot @ r.transpose(0, 2, 1)))
 
 
 def structure_matrices(foot: np.ndarray, shank: np.ndarray, r: np.ndarray):
@@ -96,14 +127,13 @@ def structure_matrices(foot: np.ndarray, shank: np.ndarray, r: np.ndarray):
     the env's calls. ``foot``, ``shank``: (K, 4, 3)."""
     arm = foot @ r.transpose(0, 2, 1)
     v = arm - shank
-    vx, vy, vz = v[:, :, 0], v[:, :, 1], v[:, :, 2]
-    n = np.sqrt(vx * vx + vy * vy + vz * vz)
-    p = np.empty(v.shape)
-    px, py, pz = vx / n, vy / n, vz / n
-    p[:, :, 0], p[:, :, 1], p[:, :, 2] = px, py, pz
-    x, y, z = arm[:, :, 0], arm[:, :, 1], arm[:, :, 2]
+    sq = v * v
+    p = v / np.sqrt(sq[:, :, 0] + sq[:, :, 1] + sq[:, :, 2])[:, :, None]  # C-ordered, as v
+    # (y pz - z py, z px - x pz, x py - y px) of each cable, written into a C-ordered array: the
+    # layout of a product of fancy-indexed operands is not, and BLAS's path (so its rounding) on
+    # Q^T depends on the strides
     q = np.empty(v.shape)
-    q[:, :, 0], q[:, :, 1], q[:, :, 2] = y * pz - z * py, z * px - x * pz, x * py - y * px
+    np.subtract(arm[:, :, _NEXT] * p[:, :, _PREV], arm[:, :, _PREV] * p[:, :, _NEXT], out=q)
     return p.transpose(0, 2, 1), q.transpose(0, 2, 1)
 
 
@@ -114,8 +144,9 @@ def external_wrenches(com, mass, stiffness, r, moment):
     f = mass[:, None] * np.array([0.0, 0.0, -9.81])  # gravity_wrench: foot_mass * g
     m = _cross_rows(_mv(r, com), f)
     passive = np.zeros(m.shape)
-    for i in np.flatnonzero(stiffness != 0.0):
-        passive[i] = passive_moment(r[i], float(stiffness[i]))
+    if stiffness.any():
+        for i in np.flatnonzero(stiffness != 0.0):
+            passive[i] = passive_moment(r[i], float(stiffness[i]))
     return f, m + moment + passive
 
 
@@ -158,6 +189,8 @@ class CableAnkleRehabBatch(BatchedScenario):
         self.foot = col(lambda e: e.geometry.foot_points)
         self.shank = col(lambda e: e.geometry.shank_points)
         self.com = col(lambda e: e.geometry.foot_com)
+        sq = lambda a: (a * a).sum(1)  # noqa: E731
+        self.len_const = col(lambda e: sq(e.geometry.shank_points) + sq(e.geometry.foot_points))
         self.mass = col(lambda e: e.geometry.foot_mass)
         self.stiffness = col(lambda e: e.device.ankle_stiffness)
         self.cable_k = col(lambda e: e.device.cable_stiffness)
@@ -174,6 +207,7 @@ class CableAnkleRehabBatch(BatchedScenario):
         self.effort_weight = col(lambda e: e.effort_weight)
         self.terminate_on_rom = col(lambda e: e.terminate_on_rom)
         self.noise = col(lambda e: e.sensor_noise_std)
+        self.noise_rows = np.flatnonzero(self.noise > 0).tolist()
         ad = [e.admittance for e in envs]
         self.adm_deadband, self.adm_damping = col(lambda e: e.admittance.deadband), col(
             lambda e: e.admittance.damping)
@@ -204,6 +238,12 @@ class CableAnkleRehabBatch(BatchedScenario):
         cap = int(max(e.n_steps for e in envs))
         self.rec_e, self.rec_u = np.zeros((n, cap, 3)), np.zeros((n, cap, 4))
         self.rec_s = np.zeros((n, cap, N_SAMPLE))
+        # the patient (a ``Patient``'s fields; ``p_custom``: another callable, called per env)
+        self.p_custom, self.p_intent, self.p_tremor, self.p_spasm = (
+            np.zeros(n, dtype=bool) for _ in range(4))
+        self.p_moment, self.extra = np.zeros((n, 3)), np.zeros((n, 3))
+        self.p_gain, self.p_imax, self.p_amp, self.p_hz, self.p_st, self.p_sd, self.p_sm = (
+            np.zeros(n) for _ in range(7))
         self._bad: set[int] = set()
         super().__init__(envs)
 
@@ -233,6 +273,16 @@ class CableAnkleRehabBatch(BatchedScenario):
             s.ankle_load, s.tension_max, s.tension_min, s.out_of_rom)
         self.s_angles[i], self.s_tensions[i] = s.angles, s.tensions
         self.duration[i] = env.duration
+        p = env.patient  # this episode's (the benchmark draws one at reset)
+        self.p_custom[i] = type(p) is not Patient
+        if not self.p_custom[i]:
+            self.p_moment[i], self.p_gain[i], self.p_imax[i] = p.moment, p.intent_gain, p.intent_max
+            self.p_intent[i], self.p_tremor[i] = bool(p.intent_gain), bool(p.tremor_amplitude)
+            self.p_amp[i], self.p_hz[i] = p.tremor_amplitude, p.tremor_hz
+            self.p_spasm[i] = p.spasm_time is not None
+            self.p_st[i] = 0.0 if p.spasm_time is None else p.spasm_time
+            self.p_sd[i], self.p_sm[i] = p.spasm_duration, p.spasm_moment
+        self.extra[i] = env.extra_patient_moment
         _, e, u = env.metrics.arrays()
         k = len(e)
         self.rec_e[i, :k], self.rec_u[i, :k] = e, u
@@ -276,17 +326,17 @@ class CableAnkleRehabBatch(BatchedScenario):
         """``_planned(q[i], m[i])`` of the envs ``rows``: (tensions, ankle loads). A plan in the env's
         cache is taken from it; the others are computed stacked (``statics``) and put in the cache,
         as the env's call would; a pose without force closure is the env's own call."""
-        tens, load = np.zeros((self.n, 4)), np.zeros(self.n)
-        missing, keys = [], {}
+        plans, missing, keys = [_NO_PLAN] * self.n, [], {}
+        qb, mb = _row_bytes(q), _row_bytes(m)  # q[i].tobytes(), m[i].tobytes()
         for i in rows:
             env = self.envs[i]
-            key = (q[i].tobytes(), m[i].tobytes(), env.tension_floor)
+            key = (qb[i], mb[i], env.tension_floor)
             hit = env._plan_memo.get(key)
             if hit is None:
                 missing.append(i)
                 keys[i] = key
             else:
-                tens[i], load[i] = hit["tensions"], hit["ankle_load"]
+                plans[i] = hit
         if missing:
             idx = np.array(missing)
             ri = rotations(q[idx]) if r is None else r[idx]
@@ -302,15 +352,47 @@ class CableAnkleRehabBatch(BatchedScenario):
                     env._plan_memo.put(keys[i], plan)
                 else:  # the linear program of _cone_solution: the env's own call
                     plan = env._planned(q[i], m[i])
-                tens[i], load[i] = plan["tensions"], plan["ankle_load"]
-        return tens, load
+                plans[i] = plan
+        return np.array([p["tensions"] for p in plans]), np.array([p["ankle_load"] for p in plans])
 
     def _pose_lengths(self, rows, q: np.ndarray) -> np.ndarray:
-        """``_pose_lengths(q[i])`` of each env (its cache, else its own einsum)."""
-        out = np.zeros((self.n, 4))
+        """``_pose_lengths(q[i])`` of each env: from its cache, else computed stacked and put in it."""
+        out, missing = [_NO_LENGTHS] * self.n, []
+        qb = _row_bytes(q)
         for i in rows:
-            out[i] = self.envs[i]._pose_lengths(q[i])
-        return out
+            hit = self.envs[i]._pose_memo.get(qb[i])
+            if hit is None:
+                missing.append(i)
+            else:
+                out[i] = hit
+        if missing:
+            idx = np.array(missing)
+            lengths = cable_lengths(self.len_const[idx], self.shank[idx], self.foot[idx], rotations(q[idx]))
+            for j, i in enumerate(missing):
+                out[i] = lengths[j].copy()
+                self.envs[i]._pose_memo.put(qb[i], out[i])
+        return np.array(out)
+
+    def _patient_moments(self, t: list[float], phi: np.ndarray, phi_ex: np.ndarray) -> np.ndarray:
+        """``patient_moment(t)`` of each env: ``Patient.__call__`` on arrays (each disturbance added
+        only where the env's patient has it, as its ``if`` does), a patient of another kind the env's
+        own call; plus ``extra_patient_moment``."""
+        m = self.p_moment.copy()
+        m1 = m[:, 1]
+        if self.p_intent.any():
+            x = np.clip(self.p_gain * (phi_ex - phi), -self.p_imax, self.p_imax)
+            m1 = np.where(self.p_intent, m1 + x, m1)
+        tt = np.array(t)
+        if self.p_tremor.any():  # 2 pi f t, left to right as the env writes it
+            m1 = np.where(self.p_tremor, m1 + self.p_amp * np.sin(2 * np.pi * self.p_hz * tt), m1)
+        if self.p_spasm.any():
+            on = self.p_spasm & (self.p_st <= tt) & (tt < self.p_st + self.p_sd)
+            m1 = np.where(on, m1 + self.p_sm, m1)
+        m[:, 1] = m1
+        if self.p_custom.any():
+            for i in np.flatnonzero(self.p_custom).tolist():
+                m[i] = self.envs[i].patient(t[i], phi[i], phi_ex[i])
+        return m + self.extra
 
     def _reactions(self, rows) -> np.ndarray:
         """``ankle.ankle_reaction()`` of each env: MuJoCo's mj_rnePostConstraint on its data."""
@@ -330,27 +412,22 @@ class CableAnkleRehabBatch(BatchedScenario):
         t = self._times(self.step_count)
         xmat = np.array([v[0] for v in self.views]).reshape(n, 3, 3)
         q = angles_from_rotations(xmat)  # ankle.angles()
-        for i, env in enumerate(self.envs):  # patient_moment(t): the env's patient, any callable
-            ti = t[i]
-            m = env.patient(ti, q[i, 0], env._exercise_at(ti)[0][0]) + env.extra_patient_moment
-            self.views[i][4][:] = m  # ankle.set_patient_moment
+        q_ex = np.array([env._exercise_at(ti)[0] for env, ti in zip(self.envs, t, strict=True)])
+        m_pat = self._patient_moments(t, q[:, 0], q_ex[:, 0])
+        for i in rows:
+            self.views[i][4][:] = m_pat[i]  # ankle.set_patient_moment(patient_moment(t))
         # _scenario_record(u, t_k)
-        q_ref = self._references(t)
+        q_ref = self.adm_q.copy() if self.mode == "cooperative" else q_ex  # _reference_now()
         tensions = -np.array([v[3] for v in self.views])
         f_r = self._reactions(rows)
-        m_pat = np.array([v[4] for v in self.views])
         ideal_t, ideal_load = self._plans(rows, q_ref, m_pat)
-        k = self.step_count
-        at = np.arange(n)
+        k, at = self.step_count, np.arange(n)
         self.rec_e[at, k] = q_ref - q
         self.rec_u[at, k] = tensions * self.radius[:, None]  # motor_torques
-        s = self.rec_s
-        s[at, k, 0] = t
-        s[at, k, 1:4], s[at, k, 4:7], s[at, k, 7:11], s[at, k, 11:15] = q, q_ref, tensions, ideal_t
-        s[at, k, 15], s[at, k, 16] = np.sqrt(_dot(f_r, f_r)), ideal_load
-        s[at, k, 17:21] = np.array([v[2] for v in self.views])
-        s[at, k, 21:25] = self._pose_lengths(rows, q_ref)
-        s[at, k, 25:28], s[at, k, 28:32] = m_pat, act
+        self.rec_s[at, k] = np.concatenate([
+            np.array(t)[:, None], q, q_ref, tensions, ideal_t, np.sqrt(_dot(f_r, f_r))[:, None],
+            ideal_load[:, None], np.array([v[2] for v in self.views]), self._pose_lengths(rows, q_ref), m_pat,
+            act], axis=1)
         problems = {}
         for i, env in enumerate(self.envs):
             before = env._warning_number.tolist()
@@ -383,7 +460,7 @@ class CableAnkleRehabBatch(BatchedScenario):
         q = angles_from_rotations(xmat)
         omega = _mv(xmat, qvel)
         lengths = np.array([v[2] for v in self.views])
-        for i in np.flatnonzero(self.noise > 0):
+        for i in self.noise_rows:
             if i not in self._bad:
                 env = self.envs[i]
                 lengths[i] = lengths[i] + env.np_random.normal(0.0, env.sensor_noise_std, 4)
@@ -393,29 +470,31 @@ class CableAnkleRehabBatch(BatchedScenario):
         f_w, m_model = external_wrenches(self.com, self.mass, self.stiffness, r, np.zeros((n, 3)))
         m_a = _mv(qt, tensions) - m_model
         f_r = _mv(pt, tensions) - f_w
-        e_bad = e.copy()
+        e_bad = e
         if self._bad:
+            e_bad = e.copy()
             e_bad[list(self._bad)] = np.eye(3)
         self.m_angles, self.m_lengths, self.m_tensions = q, lengths, tensions
-        self.m_rates = np.linalg.solve(e_bad, omega[:, :, None])[:, :, 0]
+        self.m_rates = _solve(e_bad, omega)
         self.m_load = np.sqrt(_dot(f_r, f_r))
         self.m_moment_a, self.m_moment = m_a, _mv(e.transpose(0, 2, 1), m_a)
         # _safety_sample (the true angles and tensions; NaN angles are inside)
         fr = self._reactions(rows)
         self.s_load = np.sqrt(_dot(fr, fr))
         self.s_out = ((q < self.rom_lo) | (q > self.rom_hi)).any(axis=1)
-        tmax, tmin = tensions[:, 0].copy(), tensions[:, 0].copy()
-        for j in range(1, 4):  # Python's max and min: the first of equal values (0.0 and -0.0)
-            tj = tensions[:, j]
-            tmax, tmin = np.where(tj > tmax, tj, tmax), np.where(tj < tmin, tj, tmin)
-        nan = np.isnan(tensions).any(axis=1)
-        if nan.any():  # numpy's max and min propagate a NaN
-            tmax, tmin = np.where(nan, np.nan, tmax), np.where(nan, np.nan, tmin)
-        self.s_tmax, self.s_tmin = tmax, tmin
+        # Python's max and min of each env's 4 tensions, as the env takes them (the first of equal
+        # values: 0.0 or -0.0); numpy's, which propagate a NaN, if there is one
+        tl = tensions.tolist()
+        if math.isnan(sum(map(sum, tl))):
+            tmax = [float(np.max(x)) if math.isnan(sum(x)) else max(x) for x in tl]
+            tmin = [float(np.min(x)) if math.isnan(sum(x)) else min(x) for x in tl]
+        else:
+            tmax, tmin = list(map(max, tl)), list(map(min, tl))
+        self.s_tmax, self.s_tmin = np.array(tmax), np.array(tmin)
         self.s_angles, self.s_tensions = q, tensions
-        new_exit = self.s_out & ~self.has_rom_exit
-        self.rom_exit = np.where(new_exit, np.array(t), self.rom_exit)
-        self.has_rom_exit = self.has_rom_exit | self.s_out
+        if self.s_out.any():  # rom_exit_time: the first sample out of the range of motion
+            self.rom_exit = np.where(self.s_out & ~self.has_rom_exit, np.array(t), self.rom_exit)
+            self.has_rom_exit = self.has_rom_exit | self.s_out
         if self.mode == "cooperative":  # AdmittanceReference.update, then the low-passed moment
             mm = self.m_moment
             mm = np.sign(mm) * np.maximum(np.abs(mm) - self.adm_deadband[:, None], 0.0)
@@ -440,7 +519,9 @@ class CableAnkleRehabBatch(BatchedScenario):
         self.t_plan_prev = t_next
         # CableLengthPID.command
         err = l_des - lengths
-        de = np.where(self.has_prev[:, None], (err - self.prev) / self.pid_dt[:, None], 0.0)
+        de = (err - self.prev) / self.pid_dt[:, None]
+        if not self.has_prev.all():  # the first sample after a reset: no derivative
+            de = np.where(self.has_prev[:, None], de, 0.0)
         self.prev, self.has_prev = err, np.ones(n, dtype=bool)
         u = self.kp[:, None] * err + self.ki[:, None] * self.integral + self.kd[:, None] * de
         self.integral = self.integral + err * self.pid_dt[:, None]

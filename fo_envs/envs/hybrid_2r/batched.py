@@ -86,6 +86,7 @@ class HybridForce2RBatch(BatchedScenario):
         self.result = None  # the step's rows (N, 15 + 19), from _advance
         self.cost_keys: list[tuple[str, ...]] = [()] * len(envs)  # the cost terms each env has summed
         self.usual_left: int | None = None  # the usual steps ahead (``step``; None: to be counted)
+        self.keys_complete = False  # every env's cost_keys are _COST_NAMES
         super().__init__(envs)
 
     @staticmethod
@@ -131,6 +132,7 @@ class HybridForce2RBatch(BatchedScenario):
     def gather(self, i):
         super().gather(i)
         self.cost_keys[i] = tuple(self.envs[i]._cost_sums)
+        self.keys_complete = False
         self.usual_left = None  # its step count, or its being ready, may have changed
 
     def scatter(self, i):
@@ -140,9 +142,11 @@ class HybridForce2RBatch(BatchedScenario):
 
     def _fast_infos(self, act, terms):
         infos = super()._fast_infos(act, terms)  # every env summed this step's terms
-        for i, keys in enumerate(self.cost_keys):
-            if keys != _COST_NAMES:
-                self.cost_keys[i] = (*keys, *(k for k in _COST_NAMES if k not in keys))
+        if not self.keys_complete:
+            for i, keys in enumerate(self.cost_keys):
+                if keys != _COST_NAMES:
+                    self.cost_keys[i] = (*keys, *(k for k in _COST_NAMES if k not in keys))
+            self.keys_complete = True  # until the next gather
         return infos
 
     def _gather(self, i):

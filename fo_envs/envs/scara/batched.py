@@ -7,8 +7,9 @@ by an equality constraint, whose solver is not bit-identical once several arms s
 rest is numpy on arrays of N:
 
 * the set point (``GoReturnSetpoint.__call__``): its scalar part (the segment, the set point's own
-  ``profile``) per env in Python floats, the vectors on arrays; once for all when every env has the
-  same motion at the same instant (the paper task);
+  ``profile``) per env in Python floats, the vectors on arrays; one call for all when every env has
+  the same motion at the same instant (the paper task), its values kept by instant from one batch
+  (episode) to the next (``_MOTIONS``: a pure function of the motion and the instant);
 * the analytic model (``ScaraArm.controller_model``) with ``np.sin``/``np.cos``, which give libm's
   ``math.sin``/``math.cos`` on this project's numpy (tests/envs/test_scara_batched.py holds it);
 * the three BLAS products of the controller (``jac @ thetadot``, the GL filter ``w @ hist`` on 4
@@ -39,6 +40,10 @@ from fo_envs.core.controlled_env import ControlledEnv
 from fo_envs.core.trajectories import GoReturnSetpoint
 from fo_envs.envs.scara.model import THETA_REF
 
+#: the set points of the motions every env of a batch follows (the paper task's), by instant, kept
+#: across batches (a batch lives one episode); a few motions at most
+_MOTIONS: dict[tuple, dict[float, tuple]] = {}
+
 
 class ScaraTrackingBatch(BatchedScenario):
     """N ``ScaraTrackingEnv`` stepped together, bit for bit as each alone."""
@@ -48,7 +53,7 @@ class ScaraTrackingBatch(BatchedScenario):
         n = len(envs)
         self._rows = np.arange(n)
         col = lambda name: np.array([getattr(e, name) for e in envs], dtype=float)  # noqa: E731
-        self.max_tracking_error, self.effort_weight = col("max_tracking_error"), col("effort_weight")
+        self.max_tracking_error, self._neg_effort_weight = col("max_tracking_error"), -col("effort_weight")
         self.payload = col("payload")
         self.noisy = any(e.sensor_noise_std > 0 for e in envs)
         self.effort_scale = np.stack([e.effort_scale for e in envs])
@@ -119,6 +124,11 @@ class ScaraTrackingBatch(BatchedScenario):
                                   [[sp.t_mov, sp.t_stop, sp.alpha] for sp in sps]], axis=1).view(np.uint64)
         if len({type(sp) for sp in sps}) == 1 and (numbers == numbers[0]).all():
             self._one_motion = sps[0]
+            # its set points by instant, kept from one batch (episode) to the next: a pure function
+            key = (type(sps[0]), numbers[0].tobytes())
+            if key not in _MOTIONS and len(_MOTIONS) >= 4:
+                del _MOTIONS[next(iter(_MOTIONS))]
+            self._motion_refs = _MOTIONS.setdefault(key, {})
         self._s, self._v, self._a = np.zeros((n, 1)), np.zeros((n, 1)), np.zeros((n, 1))
 
     # ---- state ------------------------------------------------------------------------
@@ -212,9 +222,12 @@ class ScaraTrackingBatch(BatchedScenario):
         if self._setpoints is None:  # a set point of another kind: its own call
             refs = [env.setpoint(ti) for env, ti in zip(self.envs, t.tolist(), strict=True)]
             return tuple(np.stack([np.asarray(r[j], dtype=float) for r in refs]) for j in range(3))
-        if self._one_motion is not None and self._k is not None:
-            x, xd, xdd = self._one_motion(float(t[0]))  # the same call for every env
-            self.x_d[:], self.v_d[:], self.a_d[:] = x, xd, xdd
+        if self._one_motion is not None and self._k is not None:  # the same call for every env
+            ti = float(t[0])
+            ref = self._motion_refs.get(ti)
+            if ref is None:
+                ref = self._motion_refs[ti] = self._one_motion(ti)
+            self.x_d[:], self.v_d[:], self.a_d[:] = ref
             return self.x_d, self.v_d, self.a_d
         s, v, a = self._s, self._v, self._a
         move, done = [0] * self.n, []
@@ -281,13 +294,13 @@ class ScaraTrackingBatch(BatchedScenario):
     def _batch_reward_terms(self, act):
         # _true_error: tracking_error(time) and whether it exceeds max_tracking_error on an axis
         e = self.e_true = self.x_d[:, :3] - self.xe
-        over = self._over = np.abs(e).max(axis=1) > self.max_tracking_error
+        over = self._over = np.maximum.reduce(np.abs(e), axis=1) > self.max_tracking_error
         # _scenario_reward_terms: e @ e (ddot: left to right on 3 entries), the effort's squares x * x
-        # (not pow) summed left to right from 0
+        # (not pow) summed left to right from 0; -a / b is a / -b and -w * x is (-w) * x, exactly
         q = act / self.effort_scale
-        out = {"tracking": (-np.add.reduce(e * e, axis=1) / 1e-6 * self.control_dt, None),
-               "effort": (-self.effort_weight * np.add.reduce(q * q, axis=1) * self.control_dt, None)}
-        if over.any():
+        out = {"tracking": (np.add.reduce(e * e, axis=1) / -1e-6 * self.control_dt, None),
+               "effort": (self._neg_effort_weight * np.add.reduce(q * q, axis=1) * self.control_dt, None)}
+        if np.count_nonzero(over):
             out["safety"] = (np.full(self.n, -100.0), over)
         return out
 
@@ -296,7 +309,8 @@ class ScaraTrackingBatch(BatchedScenario):
 
     def _batch_obs_values(self):
         # _scenario_obs_values, in _OBS_KEYS' order
-        phase = (self.step_count * self.control_dt / self.duration)[:, None]
+        t = self.step_count * self.control_dt if self._k is None else self._k * self.control_dt
+        phase = (t / self.duration)[:, None]
         return np.concatenate([self.e, self.e_rate, self.half, self.theta - THETA_REF, self.theta_dot,
                                self.classical, self.v_d[:, :3], self.a_d[:, :3], phase], axis=1)
 

@@ -179,6 +179,7 @@ class PuuContactEnv(ControlledEnv):
     """
 
     controllers = PUU_CONTROLLERS
+    batched = "fo_envs.envs.puu.batched:PuuContactBatch"
     default_controller = "kdhd"
     command_names = ("tau_1", "tau_2", "tau_3")
     obs_fields = (

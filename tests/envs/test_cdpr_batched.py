@@ -6,6 +6,8 @@ only numbers left out."""
 
 from __future__ import annotations
 
+import copy
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -113,10 +115,11 @@ def test_the_cable_law_on_arrays_of_n_is_the_same(case, monkeypatch):
         sync.close()
 
 
-def test_cable_law_and_apd_products_equal_the_single_envs():
-    """The two array forms whose bits are not evident: the cable law on (N, 4) arrays against
-    ``CableRobot._forces_scalar`` (slack cables, pushing dampers, a broken cable), and the APD's stacked
-    products of each env's A^T and pinv against ``AugmentedPD.command`` (gemv on the env's arrays)."""
+def test_cable_law_apd_and_nmpc_products_equal_the_single_envs():
+    """The array forms whose bits are not evident: the cable law on (N, 4) arrays against
+    ``CableRobot._forces_scalar`` (slack cables, pushing dampers, a broken cable), the APD's stacked
+    products of each env's A^T and pinv against ``AugmentedPD.command`` (gemv on the env's arrays), and
+    the NMPC's stacked QP against ``EmergencyNmpc.command`` (gemm and gemv on the env's arrays)."""
     envs = [CableFailureRecoveryEnv(duration=0.01, start=(x, 0.6)) for x in (-0.35, 0.0, 0.2, 0.3)]
     for i, env in enumerate(envs):
         env.reset(seed=i)
@@ -153,6 +156,19 @@ def test_cable_law_and_apd_products_equal_the_single_envs():
                 feasible += 1
         batch.faulted[:] = False
     assert 300 < feasible < 1200  # both outcomes
+    # the NMPC's QP (n_p = 1) on arrays, then each env's DAQP solve, against EmergencyNmpc.command
+    for i, env in enumerate(envs):
+        env.nmpc.start([c for c in range(4) if c != i], np.array([40.0, 60.0, 80.0]))
+    refs = [copy.deepcopy(env.nmpc) for env in envs]
+    for _ in range(100):
+        r_meas = rng.uniform([-0.45, 0.05], [0.45, 0.95], (4, 2))
+        v = rng.normal(0.0, 1.0, (4, 6)) * 10.0 ** rng.uniform(-3, 1, (4, 1))
+        f = np.zeros((4, 4))
+        batch._nmpc([0, 1, 2, 3], r_meas, v, f)
+        for i, (env, ref) in enumerate(zip(envs, refs, strict=True)):
+            expected = ref.command(r_meas[i], v[i, 0:2])
+            assert f[i, ref.active].tolist() == expected.tolist() and f[i, i] == 0.0
+            assert env.nmpc.f_prev.tolist() == ref.f_prev.tolist()
 
 
 def test_state_seen_between_steps_and_set_attr():

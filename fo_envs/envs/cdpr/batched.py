@@ -11,8 +11,10 @@ comments name the hook). What stays per env:
   the faster: NumPy's cost per call on (N, 4) arrays is about that of the plain-float law of 8 envs.
   Both give the bits of ``CableRobot.advance`` (tests/envs/test_cdpr_batched.py).
 * The robot's dead-time queue, broken cables and crash flag, ``crash_time``, the episode log, the
-  NMPC (one QP per env and step, DAQP's own solve, by ``EmergencyNmpc.command``) and its solve times
-  are kept on the env objects, as the env keeps them; a cable's break is the env's own calls.
+  NMPC's memory and its solve times are kept on the env objects, as the env keeps them; a cable's
+  break is the env's own calls. The paper's NMPC (n_p = 1, DAQP) builds its QP on arrays (``_nmpc``,
+  stacked ``matmul`` of each env's own-shaped matrices), then each env's QP is DAQP's own solve; the
+  other NMPC settings (SLSQP, a longer horizon) call each env's ``EmergencyNmpc.command``.
 * The APD (``AugmentedPD.command``) is element-wise on arrays of N, its two matrix products as stacked
   ``matmul`` of each env's own A^T and pinv (each product is then the single env's gemv: the test holds
   it); with ``apd_structure_at="measured"`` A^T changes at every sample, so each env calls its own APD.
@@ -28,10 +30,12 @@ import math
 import time
 from math import sqrt
 
+import daqp
 import mujoco
 import numpy as np
 
 from fo_envs.controllers.cable_statics import GRAVITY
+from fo_envs.controllers.nmpc import _box, _qp_constants
 from fo_envs.core.batched import BatchedScenario
 
 
@@ -51,6 +55,8 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.sub = e0.n_substeps
         self.r_d, self.f_max, self.f_min = p.r_drum, p.f_max, p.f_min
         self.nmpc_mode = e0.controller_name == "nmpc"
+        #: the paper's NMPC (n_p = 1, DAQP): its QP on arrays (``_nmpc``); else each env's own command
+        self.nmpc_qp = e0.nmpc.settings.solver == "daqp" and e0.nmpc.settings.horizon == 1
         col = lambda name: np.array([getattr(e, name) for e in envs], dtype=float)  # noqa: E731
         self.outside_penalty, self.slack_penalty = col("outside_penalty"), col("slack_penalty")
         self.force_penalty, self.crash_penalty = col("force_penalty"), col("crash_penalty")
@@ -336,14 +342,16 @@ class CableFailureRecoveryBatch(BatchedScenario):
         f = np.zeros((n, 4))
         nmpc = self.failed if self.nmpc_mode else np.zeros(n, dtype=bool)
         apd = ~nmpc
-        for i in np.flatnonzero(nmpc).tolist() if self.nmpc_mode and nmpc.any() else ():
-            if i in skip:
-                continue
-            env = self.envs[i]
-            t0 = time.perf_counter_ns()
-            fs = env.nmpc.command(r_meas[i], v[i, 0:2])
-            env.solve_times_ns.append(time.perf_counter_ns() - t0)
-            f[i, env.nmpc.active] = fs
+        if self.nmpc_mode and nmpc.any():
+            idx = [i for i in np.flatnonzero(nmpc).tolist() if i not in skip]
+            if self.nmpc_qp:
+                self._nmpc(idx, r_meas, v, f)
+            for i in idx if not self.nmpc_qp else ():  # SLSQP, a longer horizon: each env's own
+                env = self.envs[i]
+                t0 = time.perf_counter_ns()
+                fs = env.nmpc.command(r_meas[i], v[i, 0:2])
+                env.solve_times_ns.append(time.perf_counter_ns() - t0)
+                f[i, env.nmpc.active] = fs
         if apd.any():
             r = self.r_d
             l_meas = self.l_free0 + q[:, 2:6] * r  # CableRobot.measured_lengths
@@ -355,6 +363,41 @@ class CableFailureRecoveryBatch(BatchedScenario):
             f = f_apd if apd.all() else np.where(apd[:, None], f_apd, f)
         self.sew = self._in_sew()  # in_sew() of the new measurement: the reward and the observation read it
         return f
+
+    def _nmpc(self, idx, r_meas, v, f):
+        """``EmergencyNmpc.command`` of the envs ``idx`` (n_p = 1, DAQP), their commands into ``f``: the
+        QP of eqs. 17-18 (``structure_matrix``, ``one_step_qp``) on arrays of the envs, each product a
+        stacked ``matmul`` of the env's own-shaped matrices (the same gemm and gemv as the env's: the
+        test holds it), then each env's DAQP solve (``EmergencyNmpc._solve``). An env's solve time is
+        its solve and its share of the QP's construction."""
+        if not idx:
+            return
+        t0 = time.perf_counter_ns()
+        envs = [self.envs[i] for i in idx]
+        s = envs[0].nmpc.settings
+        lv = np.stack([e.nmpc._anchors_active for e in envs]) - r_meas[idx][:, :, None]  # cable_vectors
+        sq = lv * lv
+        at = lv / np.sqrt(sq[:, 0] + sq[:, 1])[:, None]
+        qd, r1_eye, g_dt = _qp_constants(tuple(s.q), s.r1, s.dt, at.shape[2])
+        b = (s.dt / envs[0].nmpc.mass) * at
+        c = v[idx, 0:2] + g_dt
+        bq = b.transpose(0, 2, 1) * qd  # B^T Q
+        f_prev = np.stack([e.nmpc.f_prev for e in envs])
+        h_mat = 2.0 * (np.matmul(bq, b) + r1_eye)
+        h_vec = 2.0 * (np.matmul(bq, c[:, :, None])[:, :, 0] - s.r1 * f_prev)
+        a_none, up, lo, sense = _box(h_vec.shape[1], s.f_min, s.f_max)
+        share = (time.perf_counter_ns() - t0) // len(idx)
+        for k, (i, env) in enumerate(zip(idx, envs, strict=True)):
+            t1 = time.perf_counter_ns()
+            nm = env.nmpc
+            x, _, exitflag, _ = daqp.solve(h_mat[k], h_vec[k], a_none, up, lo, sense,
+                                           primal_start=np.asarray(nm.f_prev))
+            nm.last_exitflag = int(exitflag)
+            if exitflag < 1:  # as EmergencyNmpc._solve
+                raise RuntimeError(f"DAQP failed on the NMPC QP (exitflag {exitflag})")
+            nm.f_prev = fs = np.asarray(x, dtype=float)
+            env.solve_times_ns.append(time.perf_counter_ns() - t1 + share)
+            f[i, nm.active] = fs
 
     def _apd(self, l_meas, ld_meas, t, apd, skip):
         """``AugmentedPD.command`` of the envs in ``apd`` (the others' rows are not used)."""

@@ -75,7 +75,8 @@ def test_batch_equals_single_envs(case, mode):
 
 
 def test_contact_lost_and_force_peaks_are_seen():
-    """The optional terms and the costs take both values within the runs above (so they are tested)."""
+    """Strong actions make the contact and force-peak terms and both cost terms take both values (so
+    the runs compare them on and off)."""
     native, sync = _pair(3, **SHORT)
     try:
         rng = np.random.default_rng(5)
@@ -99,7 +100,9 @@ def test_contact_lost_and_force_peaks_are_seen():
 
 def test_divergences_end_some_envs_while_the_others_go_on():
     """Torques beyond MuJoCo's bound (a huge command_scale): some envs diverge on a step (MuJoCo's
-    warning, or the state check), each finished by its own _step_tail, while the others step on."""
+    warning, or the state check), each finished by its own _step_tail, while the others step on. An
+    episode whose first step diverges sums "diverged" only, and the others never get it (the cost
+    terms each env has summed are its own: the episode's metrics compare them)."""
     native, sync = _pair(4, duration=0.05, pulse_start=0.01, action_mode="direct", command_scale=1e10)
     try:
         rng = np.random.default_rng(2)

@@ -32,9 +32,10 @@ CASES = {
                                           80, True),
     "benchmark, direct, early ends": (dict(task="benchmark", action_mode="direct", max_tracking_error=0.02),
                                       80, True),
-    "kd, velocity, ramp, noise, torque limit": (dict(
+    "kd, velocity, ramp, noise, torque limit, payloads": (dict(
         t_mov=0.03, t_stop=0.03, accel_fraction=0.0, controller="kd", error_derivative="velocity",
-        sensor_noise_std=1e-3, torque_limit=(100.0, 100.0, 100.0, 5.0)), 160, True),
+        sensor_noise_std=1e-3, torque_limit=(100.0, 100.0, 100.0, 5.0), payload_mass_range=(0.0, 2.0)),
+        160, True),
     "khd, divergences, noise": (dict(control_dt=0.02, max_tracking_error=1e6, controller="khd",
                                      sensor_noise_std=1e-3, filter_order=3), 60, True),
 }
@@ -57,13 +58,13 @@ def _bits_equal(x, y, msg):
 
 def _run_equal(native, sync, n_steps, seed, scale=1.5):
     """Step both with the same random actions (beyond [-1, 1]: clipped); return how many episodes
-    ended and the info keys seen."""
+    ended, the info keys seen and how many env steps had a torque at ``torque_limit``."""
     rng = np.random.default_rng(seed)
     a, ai = native.reset(seed=seed)
     b, bi = sync.reset(seed=seed)
     np.testing.assert_array_equal(a, b)
     _assert_infos_equal(ai, bi)
-    ended, seen = 0, set()
+    ended, seen, saturated = 0, set(), 0.0
     for k in range(n_steps):
         act = rng.uniform(-scale, scale, native.action_space.shape).astype(np.float32)
         ra, rb = native.step(act), sync.step(act)
@@ -73,7 +74,8 @@ def _run_equal(native, sync, n_steps, seed, scale=1.5):
         ended += int((ra[2] | ra[3]).sum())
         for info in (ra[4], ra[4].get("final_info", {})):  # (an ending step's, in SameStep mode)
             seen |= set(info) | set(info.get("reward_terms", {}))
-    return ended, seen
+        saturated += float(np.sum(ra[4].get("cost_terms", {}).get("saturation", 0.0)))
+    return ended, seen, saturated
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -84,13 +86,14 @@ def test_batch_equals_single_envs(case, mode):
     try:
         batch = native.unwrapped._batches[0].venv
         assert batch.batched is ScaraTrackingBatch
-        ended, seen = _run_equal(native, sync, steps, seed=3)
+        ended, seen, saturated = _run_equal(native, sync, steps, seed=3)
         assert ended >= 4 if ends else ended == 0, ended
         assert batch._stepper is not None or ended, "the batch stepped the envs"
         if case.startswith("khd"):
             assert "divergence" in seen
         if "early" in case:
             assert "safety" in seen
+        assert (saturated > 0) == ("torque limit" in case), saturated  # the actuator limit is reached
     finally:
         native.close()
         sync.close()

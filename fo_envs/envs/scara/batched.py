@@ -48,6 +48,14 @@ _MOTIONS: dict[tuple, dict[float, tuple]] = {}
 class ScaraTrackingBatch(BatchedScenario):
     """N ``ScaraTrackingEnv`` stepped together, bit for bit as each alone."""
 
+    @classmethod
+    def unsupported(cls, kw):
+        """The base's (``action_delay``, ``metrics_every_substep``: they step env by env). Every one of
+        the scenario's own keywords is covered: the controllers and error derivatives, any filter
+        order, ``torque_limit`` (its saturation cost), ``sensor_noise_std`` (drawn from each env's
+        generator, in env order), the payloads and both tasks (at reset, which the envs do)."""
+        return super().unsupported(kw)
+
     def __init__(self, envs):
         e0 = envs[0]
         n = len(envs)

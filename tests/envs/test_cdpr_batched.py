@@ -99,7 +99,8 @@ def test_batch_equals_single_envs(case, mode):
 
 @pytest.mark.parametrize("case", ["paper", "direct, apd", "noise, measured apd, clip, pushing damper"])
 def test_the_cable_law_on_arrays_of_n_is_the_same(case, monkeypatch):
-    """Batches of 12 envs and more take the cable law on arrays of N (``_cable_law``): the same bits."""
+    """Batches of ``vector_law_from`` (32) envs and more take the cable law on arrays of N
+    (``_cable_law``): the same bits."""
     monkeypatch.setattr(CableFailureRecoveryBatch, "vector_law_from", 1)
     calls = []
     advance = CableFailureRecoveryBatch._advance_vector

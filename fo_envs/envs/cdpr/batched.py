@@ -7,8 +7,9 @@ comments name the hook). What stays per env:
   contact: one combined model would not step each env bit for bit). The physics is
   ``_advance_physics``'s: the cable law at every physics step, then ``mj_step`` of the env's own model.
   The law runs on arrays of N (``_cable_law``) in batches of ``vector_law_from`` envs or more; in
-  smaller ones each env's law in plain floats (``_forces_scalar`` written out, ``_advance_scalar``) is
-  the faster: NumPy's cost per call on (N, 4) arrays is about that of the plain-float law of 8 envs.
+  smaller ones (the vector env's usual batches: N envs over 2 cores) each env's law in plain floats
+  (``_forces_scalar`` written out, ``_advance_scalar``) is the faster: NumPy's ~45 calls per physics
+  step cost ~1 us each whatever N, more than 8 envs' plain-float laws (~3 us each).
   Both give the bits of ``CableRobot.advance`` (tests/envs/test_cdpr_batched.py).
 * The robot's dead-time queue, broken cables and crash flag, ``crash_time``, the episode log, the
   NMPC's memory and its solve times are kept on the env objects, as the env keeps them; a cable's
@@ -42,9 +43,9 @@ from fo_envs.core.batched import BatchedScenario
 class CableFailureRecoveryBatch(BatchedScenario):
     """N ``CableFailureRecoveryEnv`` stepped together, bit for bit as each alone."""
 
-    #: the cable law on arrays of N from this many envs on (below: each env's plain-float law); the
-    #: two are about as fast at 8 envs, NumPy faster beyond
-    vector_law_from = 12
+    #: the cable law on arrays of N from this many envs on (below: each env's plain-float law, faster:
+    #: measured per env step, 150 against 185 us at 8 envs, even at 16-24, NumPy's ahead from ~32)
+    vector_law_from = 32
 
     def __init__(self, envs):
         e0 = envs[0]

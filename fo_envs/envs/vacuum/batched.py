@@ -6,16 +6,21 @@ the hook). What the single env's step costs, and what the batch does with it:
 
 * The per-physics-step force law (``VacuumGripperSim._apply_vacuum``: the cups' offsets, the seals,
   the slip window, the vacuum wrench, then the hinge's servo) is most of the step in Python (20
-  physics steps a control period, ~60 us each). The batch computes it once per physics step for the
+  physics steps a control period, ~75 us of Python each). The batch computes it once per physics step for the
   N envs on arrays of N: the 3 x 3 products are NumPy's stacked ``@`` (one BLAS call per matrix of
   the stack, as the env's own ``@`` on its matrix) and the cups' gaps ``einsum`` over the stack
   (tests/envs/test_vacuum_batched.py holds both bit for bit against the env's own calls).
 * Each env keeps its own MuJoCo model and data (the pads' contacts: one combined model would not be
   bit-identical): ``mj_step(m, d)`` per env per physics step, its frames copied into the batch's
   arrays before each physics step, the wrench and the servo's torque written back.
-* The MVF (a Clarabel SOCP per solve, ~1.5 solves a step) is the env's own ``_mvf`` per env: a
-  solver over N problems at once would not give Clarabel's bits; its cache of the last solve
-  (``MVFProblem.solve_rhs``) works as in the single env.
+* The MVF (a Clarabel SOCP, ~1.5 solves a step; the env asks for it three times a step) stays each
+  env's own problem: a solver over N problems at once would not give Clarabel's bits. The batch
+  computes the N right-hand sides on arrays (``planar_state_loads`` then ``equilibrium_rhs``, the
+  test holds their bytes) and reads each problem's cache of its last solve (``MVFProblem.
+  solve_rhs``'s, the same data giving the same bits), calling ``solve_rhs`` on a miss. The solves and
+  the physics steps are what a step costs now (about 0.25 and 0.35 ms of its ~1 ms in a batch of 8).
+* The classical controller (``MVFShortestTimeController.command``: the law's alpha while it runs,
+  then the PD on the target) and the reward, observation and cost terms are element-wise.
 
 The simulation's Python state (the planned hinge angle, the seals, the slip and its window, the
 loss time) lives in the batch's arrays between steps; the MuJoCo state always lives in each env's

@@ -80,6 +80,10 @@ class PuuContactBatch(BatchedScenario):
 
     @classmethod
     def unsupported(cls, kw):
+        """The base's (``action_delay``, ``metrics_every_substep``): every keyword of the env's own is
+        covered (cases, comparisons, controllers, both error derivatives, principal rotations as full
+        matrices, sensor noise from each env's generator, the contact surface's force per env, force
+        limits, leg models, geometries, both tasks)."""
         return super().unsupported(kw)
 
     def __init__(self, envs):
@@ -136,7 +140,7 @@ class PuuContactBatch(BatchedScenario):
         self.ref_table = np.zeros((n, len(steps), 6))  # x_d, v_d
         for i, e in enumerate(envs):
             ref = e.reference
-            if len(ref.displacements) != 1 or ref.alpha != 0.0:
+            if len(ref.displacements) != 1 or ref.alpha != 0.0:  # the env builds no other (a guard)
                 raise ValueError("the batched 3-PUU takes the env's one go-return move at constant velocity")
             x_d, v_d = reference_table(ref.x0, ref.displacements[0], ref.t_mov, ref.t_stop, steps)
             self.ref_table[i, :, :3], self.ref_table[i, :, 3:] = x_d, v_d
@@ -204,7 +208,7 @@ class PuuContactBatch(BatchedScenario):
         for i, (m, d, warn, ctrl) in enumerate(self.mj):
             before = warn.tolist()
             ctrl[:] = act[i]
-            step(m, d, nstep=sub)
+            step(m, d, sub)  # mj_step(m, d, nstep): positional, pybind11's cheaper call
             if warn.tolist() != before:
                 cause = self.envs[i]._warning_problem(np.array(before)[self.envs[i]._DIVERGENCE_WARNINGS])
                 if cause is not None:

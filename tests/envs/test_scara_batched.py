@@ -14,8 +14,10 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from fo_envs.core.batched import batched_class
 from fo_envs.core.trajectories import GoReturnSetpoint
+from fo_envs.core.vector import ControlledVectorEnv
 from fo_envs.envs.scara.batched import ScaraTrackingBatch
 from fo_envs.envs.scara.env import ScaraTrackingEnv
+from fo_envs.envs.scara.studies import StudyScara
 from fo_envs.registry import register_all
 from tests.core.test_vector import _assert_infos_equal
 
@@ -199,6 +201,36 @@ def test_a_set_point_of_another_kind():
         sync.set_attr("setpoint", [circle, circle])
         _run_equal_more(native, sync, 40, seed=3)
         assert native.unwrapped._batches[0].venv._stepper._setpoints is None
+    finally:
+        native.close()
+        sync.close()
+
+
+class _OtherReward(ScaraTrackingEnv):
+    """A subclass with a hook of its own the batch has no array form of."""
+
+    def _scenario_reward_terms(self, command):
+        return {**super()._scenario_reward_terms(command), "bonus": 0.5}
+
+
+@pytest.mark.parametrize("env_class, kw", [
+    (StudyScara, dict(encoder_step=1e-4, angle_filter_tau=0.01, setpoint_profile="cycloidal",
+                      link6_com_offset=0.01, t_mov=0.03, t_stop=0.03)),
+    (_OtherReward, dict(t_mov=0.03, t_stop=0.03)),
+])
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_subclasses_of_the_env(env_class, kw, mode):
+    """A subclass's own measurement (the studies' encoder and filter) is asked of each env; a
+    subclass with other hooks of its own has each env step itself."""
+    native = ControlledVectorEnv(env_class, 3, workers=1, autoreset_mode=mode, **kw)
+    sync = SyncVectorEnv([lambda: env_class(**kw)] * 3, autoreset_mode=mode)
+    try:
+        ended, seen, _ = _run_equal(native, sync, 150, seed=6)
+        assert ended >= 3
+        native.reset(seed=1)
+        stepper = ScaraTrackingBatch(native._batches[0].venv.envs)
+        assert bool(stepper.foreign) == (env_class is _OtherReward), stepper.foreign
+        assert stepper.own_sensing == (env_class is _OtherReward)
     finally:
         native.close()
         sync.close()

@@ -26,6 +26,11 @@ every env of the batch: loading each whole episode again would cost milliseconds
 
 Within one batch every env steps at once, so their step counts stay as they were at its build; the
 hooks use a plain index when they are all equal (the usual case).
+
+Subclasses of the env (the vector env takes the batched class from the class attribute, which they
+inherit): a measurement of their own (``_sensed_joint_angles``, e.g. ``scara.studies.StudyScara``'s
+encoder and filter) is asked of each env; one that overrides any other hook mirrored here
+(``MIRRORED``) has each env step itself.
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ import numpy as np
 from fo_envs.core.batched import BatchedScenario
 from fo_envs.core.controlled_env import ControlledEnv
 from fo_envs.core.trajectories import GoReturnSetpoint
+from fo_envs.envs.scara.env import ScaraTrackingEnv
 from fo_envs.envs.scara.model import THETA_REF
 
 #: the set points of the motions every env of a batch follows (the paper task's), by instant, kept
@@ -56,9 +62,22 @@ class ScaraTrackingBatch(BatchedScenario):
         generator, in env order), the payloads and both tasks (at reset, which the envs do)."""
         return super().unsupported(kw)
 
+    #: the env's hooks whose array forms this class is: an env class that overrides one of them (a
+    #: subclass of the env, e.g. a study's) has each env step itself (``step``)
+    MIRRORED = ("step", "_step_tail", "_advance_physics", "_actuator_command", "_observation",
+                "_scenario_classical_command", "_scenario_obs_values", "_reference", "tracking_error",
+                "_scenario_record", "_true_error", "_over_error_limit", "_scenario_reward_terms",
+                "_scenario_terminated", "_scenario_cost_terms", "_scenario_info")
+
     def __init__(self, envs):
         e0 = envs[0]
         n = len(envs)
+        classes = {type(e) for e in envs}
+        self.foreign = sorted({h for c in classes for h in self.MIRRORED
+                               if getattr(c, h) is not getattr(ScaraTrackingEnv, h)})
+        # a measurement of the subclass's own (its _sensed_joint_angles) is asked of each env
+        own = ScaraTrackingEnv._sensed_joint_angles
+        self.own_sensing = all(c._sensed_joint_angles is own for c in classes)
         self._rows = np.arange(n)
         col = lambda name: np.array([getattr(e, name) for e in envs], dtype=float)  # noqa: E731
         self.max_tracking_error, self._neg_effort_weight = col("max_tracking_error"), -col("effort_weight")
@@ -140,6 +159,29 @@ class ScaraTrackingBatch(BatchedScenario):
         self._s, self._v, self._a = np.zeros((n, 1)), np.zeros((n, 1)), np.zeros((n, 1))
 
     # ---- state ------------------------------------------------------------------------
+    def scatter(self, i):
+        if not self.foreign:  # (else the env objects hold the state: they step themselves)
+            super().scatter(i)
+
+    def step(self, actions):
+        """The base's batched step; with an env class whose hooks are its own (``foreign``), each env's
+        own ``step``, the infos then each env's (as the base's step gives them when some env ends)."""
+        if not self.foreign:
+            return super().step(actions)
+        if not self.ready.all():
+            i = int(np.flatnonzero(~self.ready)[0])
+            self.envs[i]._require_reset()
+            raise RuntimeError(f"env {i} of the batch has ended its episode: reset it before stepping")
+        n = self.n
+        obs, infos = [], []
+        rewards, terminated, truncated = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+        for i, env in enumerate(self.envs):
+            o, rewards[i], terminated[i], truncated[i], info = env.step(actions[i])
+            obs.append(o)
+            infos.append(info)
+            self.ready[i] = not (terminated[i] or truncated[i])
+        return np.stack(obs), rewards, terminated, truncated, infos
+
     def _gather(self, i):
         env = self.envs[i]
         c = env.controller
@@ -259,7 +301,11 @@ class ScaraTrackingBatch(BatchedScenario):
     def _batch_classical_command(self):
         # _scenario_classical_command: the sensed angles, the set point, the model, the controller
         th = self.q.T.take(self.qadr, axis=0)  # theta_1..4 as rows of N
-        if self.noisy:  # _sensed_joint_angles: each env's own generator (not an env that diverged)
+        if not self.own_sensing:  # a subclass's measurement: each env's own (not an env that diverged)
+            for i, env in enumerate(self.envs):
+                if i not in self._problems:
+                    th[:, i] = env._sensed_joint_angles()
+        elif self.noisy:  # _sensed_joint_angles: each env's own generator (not an env that diverged)
             for i, env in enumerate(self.envs):
                 if env.sensor_noise_std > 0 and i not in self._problems:
                     th[:, i] = th[:, i] + env.np_random.normal(0.0, env.sensor_noise_std, 4)

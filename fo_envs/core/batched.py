@@ -80,6 +80,10 @@ class BatchedScenario:
         self.applied = np.zeros((n, m))
         self.cost_total = np.zeros(n)
         self.cost_sums: dict[str, np.ndarray] = {}
+        #: the cost terms each env has sums of, in the order it first had them (the single env's keys: an
+        #: env whose first step diverged has only "diverged", the others never have it)
+        self.cost_keys: list[tuple[str, ...]] = [()] * n
+        self._keys_complete: tuple[str, ...] | None = None  # every env's keys hold these terms
         self.ready = np.zeros(n, dtype=bool)  # reset, and not ended since
         for i in range(n):
             self.gather(i)
@@ -93,6 +97,8 @@ class BatchedScenario:
         self.classical[i] = env.classical_command
         self.applied[i] = env.applied_command
         self.cost_total[i] = env._cost_total
+        self.cost_keys[i] = tuple(env._cost_sums)
+        self._keys_complete = None
         for k in set(self.cost_sums) | set(env._cost_sums):
             self.cost_sums.setdefault(k, np.zeros(self.n))[i] = env._cost_sums.get(k, 0.0)
         if self.ready[i]:
@@ -107,8 +113,7 @@ class BatchedScenario:
         env.classical_command = self.classical[i].copy()
         env.applied_command = self.applied[i].copy()
         env._cost_total = float(self.cost_total[i])
-        # an env has a cost term's sum once it has stepped (every step gives the same terms)
-        env._cost_sums = {k: float(v[i]) for k, v in self.cost_sums.items()} if env._step_count else {}
+        env._cost_sums = {k: float(self.cost_sums[k][i]) for k in self.cost_keys[i]}
         self._scatter(i)
 
     def scatter_all(self) -> None:
@@ -180,6 +185,10 @@ class BatchedScenario:
             self.cost_sums[k] = self.cost_sums.get(k, np.zeros(n)) + v
             leaves.append((("cost_terms", k), v))
         self.cost_total = self.cost_total + cost
+        names = tuple(cost_terms)
+        if self._keys_complete != names:  # every env has now summed these terms (new ones last)
+            self.cost_keys = [(*keys, *(k for k in names if k not in keys)) for keys in self.cost_keys]
+            self._keys_complete = names
         leaves += [((k,), v) for k, v in self._batch_info().items()]
         return ColumnInfos(n, leaves)
 

@@ -84,9 +84,7 @@ class HybridForce2RBatch(BatchedScenario):
             if kinds != ((FractionalLaw, FractionalLaw) if self.fo else (PDLaw, PILaw)):
                 raise RuntimeError(f"the envs of a batch must have one kind of hybrid controller: {kinds}")
         self.result = None  # the step's rows (N, 15 + 19), from _advance
-        self.cost_keys: list[tuple[str, ...]] = [()] * len(envs)  # the cost terms each env has summed
         self.usual_left: int | None = None  # the usual steps ahead (``step``; None: to be counted)
-        self.keys_complete = False  # every env's cost_keys are _COST_NAMES
         super().__init__(envs)
 
     @staticmethod
@@ -125,29 +123,9 @@ class HybridForce2RBatch(BatchedScenario):
         return s
 
     # ---- state ------------------------------------------------------------------------
-    # The base's scatter gives an env every cost term the batch has a sum of once the env has a step
-    # count: an env whose episode's first step diverges would get the others' terms (at 0.0) before its
-    # "diverged", and an env that never diverged the "diverged" of another (gathered after its step
-    # ended it). So each env's terms are kept, in the order it summed them, and only they are given back.
     def gather(self, i):
         super().gather(i)
-        self.cost_keys[i] = tuple(self.envs[i]._cost_sums)
-        self.keys_complete = False
         self.usual_left = None  # its step count, or its being ready, may have changed
-
-    def scatter(self, i):
-        super().scatter(i)
-        if self.ready[i]:
-            self.envs[i]._cost_sums = {k: float(self.cost_sums[k][i]) for k in self.cost_keys[i]}
-
-    def _fast_infos(self, act, terms):
-        infos = super()._fast_infos(act, terms)  # every env summed this step's terms
-        if not self.keys_complete:
-            for i, keys in enumerate(self.cost_keys):
-                if keys != _COST_NAMES:
-                    self.cost_keys[i] = (*keys, *(k for k in _COST_NAMES if k not in keys))
-            self.keys_complete = True  # until the next gather
-        return infos
 
     def _gather(self, i):
         env, s = self.envs[i], self.st[i]

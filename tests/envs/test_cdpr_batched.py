@@ -221,6 +221,34 @@ def test_state_seen_between_steps_and_set_attr():
         sync.close()
 
 
+@pytest.mark.filterwarnings("ignore:invalid value encountered")  # NumPy warns of -inf * 0, Python not
+def test_a_diverging_env_ends_alone_and_draws_no_noise():
+    """An env whose physics goes wrong (MuJoCo resets a velocity beyond its bound) or whose reward is
+    not finite ends its episode as the single env does (``_step_tail``); it draws no sensor noise that
+    step (its next, unseeded, episode would differ), and the others go on in the batch."""
+    kw = dict(duration=0.05, break_time=0.01, sensor_noise_std=1e-4)
+    native, sync = _pair(3, **kw)
+    try:
+        _run_equal(native, sync, 5, seed=2)
+        for venv in (native, sync):
+            venv.get_attr("mj_data")[1].qvel[0] = 2e10  # MuJoCo's mjWARN_BADQVEL: it resets the state
+            venv.set_attr("slack_penalty", [1.0, 1.0, float("inf")])  # -inf * 0 slack: a NaN reward
+        rng = np.random.default_rng(1)
+        diverged = 0
+        for k in range(120):  # through the autoresets (unseeded: the noise draws so far decide them)
+            act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
+            ra, rb = native.step(act), sync.step(act)
+            for x, y in zip(ra[:4], rb[:4], strict=True):
+                np.testing.assert_array_equal(x, y, err_msg=f"step {k}")
+            _assert_infos_equal(_no_clock(ra[4]), _no_clock(rb[4]), f"step {k}")
+            if "divergence" in ra[4]:
+                diverged += int(ra[4]["_divergence"].sum())
+        assert diverged >= 2
+    finally:
+        native.close()
+        sync.close()
+
+
 def test_keywords_it_does_not_cover_step_env_by_env():
     default = CableFailureRecoveryEnv().keywords
     assert batched_class(CableFailureRecoveryEnv, default) is CableFailureRecoveryBatch

@@ -38,6 +38,7 @@ import numpy as np
 from fo_envs.controllers.cable_statics import GRAVITY
 from fo_envs.controllers.nmpc import _box, _qp_constants
 from fo_envs.core.batched import BatchedScenario
+from fo_envs.core.controlled_env import MJ_MAXVAL
 
 
 class CableFailureRecoveryBatch(BatchedScenario):
@@ -51,8 +52,6 @@ class CableFailureRecoveryBatch(BatchedScenario):
         e0 = envs[0]
         n = len(envs)
         p = e0.robot.params
-        self.datas = [e.mj_data for e in envs]
-        self.models = [e.mj_model for e in envs]
         self.sub = e0.n_substeps
         self.r_d, self.f_max, self.f_min = p.r_drum, p.f_max, p.f_min
         self.nmpc_mode = e0.controller_name == "nmpc"
@@ -74,6 +73,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.failed = np.zeros(n, dtype=bool)
         self.crashed = np.zeros(n, dtype=bool)
         self.faulted = np.zeros(n, dtype=bool)
+        self.xfrc_zero = np.zeros(n, dtype=bool)
         self.measured = np.zeros((n, 2))
         self.qpos, self.qvel = np.zeros((n, 6)), np.zeros((n, 6))
         self.forces, self.peak, self.slack = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
@@ -128,6 +128,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self._robot_flags(i)
         self.crashed[i] = rob.crashed
         self.faulted[i] = env.apd.faulted
+        self.xfrc_zero[i] = not env.mj_data.xfrc_applied.any()  # nothing in a step sets it
         self.measured[i] = env.measured_position
         self.qpos[i], self.qvel[i] = env.mj_data.qpos, env.mj_data.qvel
         self.forces[i], self.peak[i], self.slack[i] = rob.forces, env.peak_forces, env.slack_steps
@@ -181,17 +182,22 @@ class CableFailureRecoveryBatch(BatchedScenario):
         (self._advance_vector if self.vector_law else self._advance_scalar)(torque)
         t1 = self.step_count * self.control_dt + self.control_dt  # t0 + control_dt
         q, v = self.qpos, self.qvel
+        for i, env in enumerate(self.envs):
+            q[i], v[i] = env._state_views
+        # ControlledEnv._state_fine's shortcut for the N envs: a state and inputs (ctrl, qfrc_applied
+        # as the last physics step set them, xfrc_applied never set) finite and within MuJoCo's bound
+        # leave ``_state_problem`` nothing to find; the others are checked by it, as the env does
+        fine = (np.isfinite(q).all(axis=1) & np.isfinite(v).all(axis=1)
+                & (np.abs(self.inputs) <= MJ_MAXVAL).all(axis=1) & self.xfrc_zero)
         problems = {}
         for i, env in enumerate(self.envs):
-            qpos, qvel = env._state_views
-            q[i], v[i] = qpos, qvel
             crashed = self.crashed[i] = env.robot.crashed
             if crashed and not math.isfinite(env.crash_time):
                 env.crash_time = float(t1[i])
             cause = None
             if env._warning_number.tolist() != before[i]:
                 cause = env._warning_problem(np.array(before[i])[env._DIVERGENCE_WARNINGS])
-            if cause is None and not env._state_fine():
+            if cause is None and not fine[i]:
                 cause = env._state_problem()
             if cause is not None:
                 problems[i] = cause
@@ -211,6 +217,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         n_sub = self.sub
         step = mujoco.mj_step
         history = []  # the forces of each env at each physics step, flat (one list converts faster)
+        inputs = []  # each env's last ctrl and qfrc_applied
         for env, tq in zip(self.envs, torque.tolist(), strict=True):
             rob = env.robot
             queue = rob._queue + [tq] * n_sub
@@ -249,7 +256,9 @@ class CableFailureRecoveryBatch(BatchedScenario):
                     crashed = True
                 history += f
             rob.crashed = crashed
+            inputs.append(queue[n_sub - 1] + gen)
         self._peak_and_slack(np.array(history).reshape(self.n, n_sub, -1))
+        self.inputs = np.array(inputs)
 
     def _peak_and_slack(self, f):
         """From the forces ``f`` (N, physics steps, cables): ``CableRobot.advance``'s peak force and
@@ -290,6 +299,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         for r, c in zip(robots, crashed, strict=True):
             r.crashed = c
         self._peak_and_slack(np.stack(history, axis=1))
+        self.inputs = np.concatenate([np.array([qu[n_sub - 1] for qu in queues]), gen], axis=1)
 
     def _cable_law(self, q, v):
         """``CableRobot._forces_scalar`` on arrays of N: (forces (N, 4), generalized forces (N, 6)),

@@ -114,10 +114,11 @@ class ScaraTrackingBatch(BatchedScenario):
         # the measurement at the latest sample (the env's measured_* attributes)
         self.theta, self.theta_dot = np.zeros((n, 4)), np.zeros((n, 4))
         self.e, self.e_rate = np.zeros((n, 4)), np.zeros((n, 4))
-        self._pool = np.zeros((23, n))  # _batch_classical_command's rows; the last is ones
-        self._pool[22] = 1.0
         self._jac_rows = np.array([16, 13, 14, 21, 17, 4, 15, 21, 21, 21, 9, 21, 22, 22, 21, 22])
+        self._angle_rows = np.array([*self.qadr, self.qadr[0], self.qadr[2], self.qadr[0]])
+        self._sensing_per_env = self.noisy or not self.own_sensing
         self.tau_g = np.zeros((n, 4))
+        self._views_cc = self._classical_views(n)
         self.x_d, self.v_d, self.a_d = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
         self.qd = np.zeros((n, e0.mj_model.nv))
         self.q = np.zeros((n, e0.mj_model.nq))
@@ -266,19 +267,20 @@ class ScaraTrackingBatch(BatchedScenario):
                 problems[i] = cause
         return problems
 
-    def _reference(self, t):
-        """(x_d, v_d, a_d) at each env's ``t``: ``GoReturnSetpoint.__call__`` (its segment and its
+    def _reference(self):
+        """(x_d, v_d, a_d) at each env's time: ``GoReturnSetpoint.__call__`` (its segment and its
         ``profile`` in Python floats, per env or once for one motion; then the vectors)."""
-        if self._setpoints is None:  # a set point of another kind: its own call
-            refs = [env.setpoint(ti) for env, ti in zip(self.envs, t.tolist(), strict=True)]
-            return tuple(np.stack([np.asarray(r[j], dtype=float) for r in refs]) for j in range(3))
         if self._one_motion is not None and self._k is not None:  # the same call for every env
-            ti = float(t[0])
+            ti = self._k * self.control_dt  # (ControlledEnv.time)
             ref = self._motion_refs.get(ti)
             if ref is None:
                 ref = self._motion_refs[ti] = self._one_motion(ti)
             self.x_d[:], self.v_d[:], self.a_d[:] = ref
             return self.x_d, self.v_d, self.a_d
+        t = self.step_count * self.control_dt
+        if self._setpoints is None:  # a set point of another kind: its own call
+            refs = [env.setpoint(ti) for env, ti in zip(self.envs, t.tolist(), strict=True)]
+            return tuple(np.stack([np.asarray(r[j], dtype=float) for r in refs]) for j in range(3))
         s, v, a = self._s, self._v, self._a
         move, done = [0] * self.n, []
         for i, (sp, ti) in enumerate(zip(self._setpoints, t.tolist(), strict=True)):
@@ -300,39 +302,43 @@ class ScaraTrackingBatch(BatchedScenario):
 
     def _batch_classical_command(self):
         # _scenario_classical_command: the sensed angles, the set point, the model, the controller
-        th = self.q.T.take(self.qadr, axis=0)  # theta_1..4 as rows of N
-        if not self.own_sensing:  # a subclass's measurement: each env's own (not an env that diverged)
-            for i, env in enumerate(self.envs):
-                if i not in self._problems:
-                    th[:, i] = env._sensed_joint_angles()
-        elif self.noisy:  # _sensed_joint_angles: each env's own generator (not an env that diverged)
-            for i, env in enumerate(self.envs):
-                if env.sensor_noise_std > 0 and i not in self._problems:
-                    th[:, i] = th[:, i] + env.np_random.normal(0.0, env.sensor_noise_std, 4)
-        x_d, v_d, _ = self.x_d, self.v_d, self.a_d = self._reference(self.step_count * self.control_dt)
+        v = self._views_cc
+        qa = np.take(self.q.T, self._angle_rows, axis=0, out=v["qa"])  # theta_1..4, t1, t3, t1
+        th = v["theta"]
+        if self._sensing_per_env:
+            if not self.own_sensing:  # a subclass's measurement: each env's own (not one that diverged)
+                for i, env in enumerate(self.envs):
+                    if i not in self._problems:
+                        th[:, i] = env._sensed_joint_angles()
+            else:  # _sensed_joint_angles: each env's own generator (not an env that diverged)
+                for i, env in enumerate(self.envs):
+                    if env.sensor_noise_std > 0 and i not in self._problems:
+                        th[:, i] = th[:, i] + env.np_random.normal(0.0, env.sensor_noise_std, 4)
+            qa[4:] = th[0::2][[0, 1, 0]]
+        x_d, v_d, _ = self.x_d, self.v_d, self.a_d = self._reference()
         # ScaraArm._trig, _forward, _jacobian, _gravity, term by term in their order, on rows of N,
         # into the pool of rows: p = (l2 c1, l3 c3, l2 s1, l3 s3) (0-3), (l3 c3 c12, l3 c3 s12,
         # l3 s3 c12, l3 s3 s12) (4-7), -p (8-15), J_00 (16), x, y, z, theta (17-20), 0, 1
-        pool, n = self._pool, self.n
-        ang = np.concatenate([th[0::2], (th[0] + th[1])[None]]).reshape(1, 3, n)  # t1, t3, t12
-        trig = np.concatenate([np.cos(ang), np.sin(ang)])  # (c1, c3, c12), (s1, s3, s12)
-        p1, p2 = pool[0:4].reshape(2, 2, n), pool[4:8].reshape(2, 2, n)
-        np.multiply(self._p1_coef, trig[:, :2], out=p1)
-        np.multiply(p1[:, 1][:, None], trig[:, 2][None], out=p2)
-        np.negative(pool[0:8], out=pool[8:16])  # a product with a negated factor: the negated product
-        np.subtract(pool[10], pool[5], out=pool[16])  # -l2 s1 - l3 c3 s12
+        ang = v["ang"]
+        ang[0, 2] += th[1]  # t1 + t2 (the sum is exact to swap): t1, t3, t12
+        np.cos(ang, out=v["cos"])
+        np.sin(ang, out=v["sin"])  # trig: (c1, c3, c12), (s1, s3, s12)
+        np.multiply(self._p1_coef, v["cs13"], out=v["p1"])
+        np.multiply(v["r_ls3"], v["cs12"], out=v["p2"])
+        np.negative(v["p"], out=v["-p"])  # a product with a negated factor is the negated product
+        np.subtract(v["-l2s1"], v["l3c3s12"], out=v["j00"])  # -l2 s1 - l3 c3 s12
         # _forward: x = l2 c1 + l3 c3 c12, y = l2 s1 + l3 c3 s12, z = l1 - l3 s3 - l4, theta = t12 + t4
-        np.add(pool[0:4:2], pool[4:6], out=pool[17:19])
-        np.subtract(np.subtract(self.l1, pool[3], out=pool[19]), self.l4, out=pool[19])
-        np.add(ang[0, 2], th[3], out=pool[20])
+        np.add(v["l2cs1"], v["rcs12"], out=v["xy"])
+        np.subtract(np.subtract(self.l1, v["l3s3"], out=v["z"]), self.l4, out=v["z"])
+        np.add(ang[0, 2], th[3], out=v["theta_e"])
         # _jacobian's entries in each env's own (4, 4) layout: (J_00, -l3 c3 s12, -l3 s3 c12, 0 /
         # l2 c1 + l3 c3 c12 (x), l3 c3 c12, -l3 s3 s12, 0 / 0, 0, -l3 c3, 0 / 1, 1, 0, 1)
-        jac = pool.T.take(self._jac_rows, axis=1).reshape(n, 4, 4)
-        x = pool.T[:, 17:21]
-        self.tau_g[:, 2] = self.gm_g * trig[0, 1] + self.k3 * (th[2] - self.theta3p)
+        np.take(v["poolT"], self._jac_rows, axis=1, out=v["jac16"])
+        jac = v["jac"]
+        np.add(self.gm_g * v["c3"], self.k3 * (th[2] - self.theta3p), out=v["tau_g3"])
         theta_dot = self.qd.take(self.vadr, axis=1)
-        self.theta, self.theta_dot = th.T, theta_dot
-        e = self.e = x_d - x
+        self.theta, self.theta_dot = th.T.copy(), theta_dot
+        e = self.e = x_d - v["x"]
         # jac @ theta_dot: the stacked product is the env's gemv per env (not a left-to-right sum)
         self.e_rate = v_d - np.matmul(jac, theta_dot[:, :, None])[:, :, 0]
         # CartesianImpedanceController.wrench, then command = jac.T @ F + tau_g
@@ -343,7 +349,24 @@ class ScaraTrackingBatch(BatchedScenario):
         hist[:, 0] = e
         half = self.half = np.matmul(self.w, hist)
         force = self.k * e + self.d * e_dot + self.hd * half
-        return np.matmul(np.swapaxes(jac, 1, 2), force[:, :, None])[:, :, 0] + self.tau_g
+        return np.matmul(v["jac.T"], force[:, :, None])[:, :, 0] + self.tau_g
+
+    def _classical_views(self, n: int) -> dict:
+        """The buffers ``_batch_classical_command`` writes and the views of them it reads, made once."""
+        qa = np.zeros((7, n))  # theta_1..4, then t1, t3 and t1 + t2
+        trig = np.zeros((2, 1, 3, n))  # (c1, c3, c12), (s1, s3, s12)
+        pool = np.zeros((23, n))
+        pool[22] = 1.0
+        p1, p2 = pool[0:4].reshape(2, 2, n), pool[4:8].reshape(2, 2, n)
+        jac16 = np.zeros((n, 16))
+        jac = jac16.reshape(n, 4, 4)
+        return {"qa": qa, "theta": qa[:4], "ang": qa[4:].reshape(1, 3, n), "cos": trig[0], "sin": trig[1],
+                "cs13": trig[:, 0, :2], "cs12": trig[:, 0, 2][None], "c3": trig[0, 0, 1],
+                "p1": p1, "p2": p2, "r_ls3": p1[:, 1][:, None], "p": pool[0:8], "-p": pool[8:16],
+                "-l2s1": pool[10], "l3c3s12": pool[5], "j00": pool[16], "l2cs1": pool[0:4:2],
+                "rcs12": pool[4:6], "xy": pool[17:19], "l3s3": pool[3], "z": pool[19], "theta_e": pool[20],
+                "poolT": pool.T, "x": pool.T[:, 17:21], "jac16": jac16, "jac": jac,
+                "jac.T": np.swapaxes(jac, 1, 2), "tau_g3": self.tau_g[:, 2]}
 
     def _batch_reward_terms(self, act):
         # _true_error: tracking_error(time) and whether it exceeds max_tracking_error on an axis

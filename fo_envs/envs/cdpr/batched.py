@@ -74,6 +74,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.crashed = np.zeros(n, dtype=bool)
         self.faulted = np.zeros(n, dtype=bool)
         self.xfrc_zero = np.zeros(n, dtype=bool)
+        self.any_failed = self.any_crashed = self.any_faulted = False  # failed.any() etc., kept as bools
         self.measured = np.zeros((n, 2))
         self.qpos, self.qvel = np.zeros((n, 6)), np.zeros((n, 6))
         self.forces, self.peak, self.slack = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
@@ -128,6 +129,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self._robot_flags(i)
         self.crashed[i] = rob.crashed
         self.faulted[i] = env.apd.faulted
+        self.any_faulted = bool(self.faulted.any())
         self.xfrc_zero[i] = not env.mj_data.xfrc_applied.any()  # nothing in a step sets it
         self.measured[i] = env.measured_position
         self.qpos[i], self.qvel[i] = env.mj_data.qpos, env.mj_data.qvel
@@ -146,6 +148,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         rob = self.envs[i].robot
         self.broken[i] = rob.broken
         self.failed[i] = rob.any_broken
+        self.any_failed = bool(self.failed.any())
         self.break_at[i] = np.inf if rob.any_broken else self.t_break_eps[i]  # the break test's threshold
         self.slack_den[i] = self.sub * sum(not b for b in rob.broken.tolist())
         for c, (bx, by, l0, ld, alive) in enumerate(rob._cables):
@@ -163,7 +166,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
     # ---- the hooks ----------------------------------------------------------------------
     def _batch_actuator_command(self, u):  # _actuator_command: clip to [0, f_max]; the broken drive idles
         f = u.clip(0.0, self.f_max)  # np.clip
-        if self.nmpc_mode and self.failed.any():
+        if self.nmpc_mode and self.any_failed:
             f = np.where(self.broken, 0.0, f)
         return f
 
@@ -190,8 +193,10 @@ class CableFailureRecoveryBatch(BatchedScenario):
         fine = (np.isfinite(q).all(axis=1) & np.isfinite(v).all(axis=1)
                 & (np.abs(self.inputs) <= MJ_MAXVAL).all(axis=1) & self.xfrc_zero)
         problems = {}
+        self.any_crashed = False
         for i, env in enumerate(self.envs):
             crashed = self.crashed[i] = env.robot.crashed
+            self.any_crashed |= crashed
             if crashed and not math.isfinite(env.crash_time):
                 env.crash_time = float(t1[i])
             cause = None
@@ -315,7 +320,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         f = self.kc / l_tot * dl + self.damping * (-(uv[:, 0] + uv[:, 1]) - v[:, 2:6] * self.r_d)
         if not self.may_push:  # the damper may not push (eq. 6)
             f = np.where(f < 0.0, 0.0, f)
-        f = np.where((dl > 0.0) & self.alive if self.failed.any() else dl > 0.0, f, 0.0)
+        f = np.where((dl > 0.0) & self.alive if self.any_failed else dl > 0.0, f, 0.0)
         fu = f[:, None, :] * u
         s = 0.0 + fu[:, :, 0]
         for c in (1, 2, 3):
@@ -332,7 +337,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         skip = self._problems  # diverged: the env computes no command (nor draws noise)
         # the break (rare): the env's own calls, in its order
         breaking = t >= self.break_at
-        for i in np.flatnonzero(breaking).tolist() if breaking.any() else ():
+        for i in np.flatnonzero(breaking).tolist() if True in breaking.tolist() else ():
             if i in skip:
                 continue
             env = self.envs[i]
@@ -351,9 +356,10 @@ class CableFailureRecoveryBatch(BatchedScenario):
             r_meas[i] += self.envs[i].np_random.normal(0.0, self.noise[i], 2)
         self.measured = r_meas
         f = np.zeros((n, 4))
-        nmpc = self.failed if self.nmpc_mode else np.zeros(n, dtype=bool)
+        some_nmpc = self.nmpc_mode and self.any_failed
+        nmpc = self.failed if some_nmpc else np.zeros(n, dtype=bool)
         apd = ~nmpc
-        if self.nmpc_mode and nmpc.any():
+        if some_nmpc:
             idx = [i for i in np.flatnonzero(nmpc).tolist() if i not in skip]
             if self.nmpc_qp:
                 self._nmpc(idx, r_meas, v, f)
@@ -363,7 +369,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
                 fs = env.nmpc.command(r_meas[i], v[i, 0:2])
                 env.solve_times_ns.append(time.perf_counter_ns() - t0)
                 f[i, env.nmpc.active] = fs
-        if apd.any():
+        if not some_nmpc or not self.failed.all():  # some env on the APD
             r = self.r_d
             l_meas = self.l_free0 + q[:, 2:6] * r  # CableRobot.measured_lengths
             ld_meas = v[:, 2:6] * r
@@ -371,7 +377,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
                 if apd[i]:
                     l_meas[i] = l_meas[i] + self.envs[i].np_random.normal(0.0, self.noise[i], 4)
             f_apd = self._apd(l_meas, ld_meas, t, apd, skip)
-            f = f_apd if apd.all() else np.where(apd[:, None], f_apd, f)
+            f = f_apd if not some_nmpc else np.where(apd[:, None], f_apd, f)
         self.sew = self._in_sew()  # in_sew() of the new measurement: the reward and the observation read it
         return f
 
@@ -423,17 +429,18 @@ class CableFailureRecoveryBatch(BatchedScenario):
                 f[i] = env.apd.command(l_meas[i], ld_meas[i], env.r_des, env.robot.l_free0, zero,
                                        r_meas=self.measured[i], t=float(t[i]))
                 self.faulted[i] = env.apd.faulted
+                self.any_faulted |= env.apd.faulted
             return f
         # kp (l - l_D) + kd (l' - l_D'), l_D' = 0 (x - 0.0 is x, bit for bit)
         f_pd = self.kp * (l_meas - self.l_free0) + self.kd * ld_meas
         w = np.matmul(self.at, f_pd[:, :, None])[:, :, 0] + self.w_ff  # at @ f_pd + m (a_D - g)
         f = self.fm + np.matmul(self.pinv, (w - self.at_fm)[:, :, None])[:, :, 0]
         ok = ((f >= self.apd_lo) & (f <= self.apd_hi)).all(axis=1)
-        if self.faulted.any():  # a faulted APD commands zero
+        if self.any_faulted:  # a faulted APD commands zero
             f = np.where(self.faulted[:, None], 0.0, f)
             ok |= self.faulted
         bad = apd & ~ok
-        if bad.any():
+        if True in bad.tolist():
             if self.apd_clip:
                 f = np.where(bad[:, None], np.clip(f, self.f_min, self.f_max), f)
             else:
@@ -442,7 +449,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
                         continue
                     apd_i = self.envs[i].apd
                     apd_i.faulted, apd_i.fault_time = True, float(t[i])
-                    self.faulted[i] = True
+                    self.faulted[i] = self.any_faulted = True
                 f = np.where(bad[:, None], 0.0, f)
         return f
 
@@ -472,7 +479,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         sums += per_cable[:, :, 3]
         slack, peak, effort = sums
         failed = self.failed
-        if failed.any():
+        if self.any_failed:
             v = self.qvel
             vv = v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1]  # v @ v on 2 entries
             motion = np.where(failed, -vv * dt, 0.0)
@@ -485,7 +492,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
             "slack": (-self.slack_penalty * slack / self.slack_den * dt, None),
             "force_peak": (-self.force_penalty * peak * dt, None),
             "effort": (-self.effort_weight * effort * dt, None),
-            "crash": (np.where(self.crashed, -self.crash_penalty, 0.0) if self.crashed.any()
+            "crash": (np.where(self.crashed, -self.crash_penalty, 0.0) if self.any_crashed
                       else np.zeros(self.n), None),
         }
 

@@ -7,15 +7,18 @@ its own ``mj_step``; the batch writes the patient's moment (the env's ``step``) 
 each env's data and reads the state back from views made once.
 
 The device's kinematics and statics (eqs. 2, 5-7) are small matrix products, solves and an SVD:
-NumPy's stacked ``matmul`` and its stacked LAPACK gufuncs (``solve``, ``svd``, ``lstsq``) call, for
-each item of the stack, the very BLAS/LAPACK routine with the very shapes and strides the env's
-unstacked call makes, so each row is the env's result bit for bit (tests/envs/test_ankle_batched.py
-holds them against ``rotation``, ``structure_matrices``, ``statics``...). The scalar arithmetic the
-env writes out in Python floats (``structure_matrices``' cables, ``_cross``, the PID) is the same
-IEEE operations element-wise. Calls that only the env can make stay per env: the exercise, the
-patient profile (any callable), the cable lengths of a pose (``_pose_lengths``: its einsum) and the
-plans already in the env's caches, MuJoCo's ``mj_rnePostConstraint`` (the ankle reaction), the
-sensor noise from the env's generator.
+NumPy's stacked ``matmul``, its stacked einsum and its stacked LAPACK gufuncs (``solve``, ``svd``,
+``lstsq``) call, for each item of the stack, the very BLAS/LAPACK routine with the very shapes and
+strides the env's unstacked call makes, so each row is the env's result bit for bit (the strides
+matter: BLAS takes another path, with other rounding, on another layout; each array handed to a
+product is made with the env's layout). tests/envs/test_ankle_batched.py holds them against
+``rotation``, ``structure_matrices``, ``cable_lengths``, ``statics``. The scalar arithmetic the env
+writes out in Python floats (``structure_matrices``' cables, ``_cross``, the PID, a ``Patient``) is
+the same IEEE operations element-wise. What stays per env: the exercise and a patient that is not a
+``Patient`` (any callable), the lookups in the env's caches (plans and cable lengths of poses seen
+before; new ones are computed stacked and put there, as the env's call would), a plan without force
+closure (the env's linear program), a passive stiffness's moment (SciPy), MuJoCo's
+``mj_rnePostConstraint`` (the ankle reaction), the sensor noise from the env's generator.
 """
 
 from __future__ import annotations
@@ -322,7 +325,7 @@ class CableAnkleRehabBatch(BatchedScenario):
             return self.adm_q.copy()
         return np.array([env._exercise_at(ti)[0] for env, ti in zip(self.envs, t, strict=True)])
 
-    def _plans(self, rows, q: np.ndarray, m: np.ndarray, r: np.ndarray | None = None) -> tuple:
+    def _plans(self, rows, q: np.ndarray, m: np.ndarray) -> tuple:
         """``_planned(q[i], m[i])`` of the envs ``rows``: (tensions, ankle loads). A plan in the env's
         cache is taken from it; the others are computed stacked (``statics``) and put in the cache,
         as the env's call would; a pose without force closure is the env's own call."""
@@ -339,7 +342,7 @@ class CableAnkleRehabBatch(BatchedScenario):
                 plans[i] = hit
         if missing:
             idx = np.array(missing)
-            ri = rotations(q[idx]) if r is None else r[idx]
+            ri = rotations(q[idx])
             pt, qt = structure_matrices(self.foot[idx], self.shank[idx], ri)
             f, mm = external_wrenches(self.com[idx], self.mass[idx], self.stiffness[idx], ri, m[idx])
             out, feasible = statics(pt, qt, f, mm, self.floor[idx])

@@ -94,6 +94,7 @@ class ScaraTrackingBatch(BatchedScenario):
         # ``data.<name>`` builds a new array object)
         self._physics = [(e.mj_model, e.mj_data, e.n_substeps, e._ctrl) for e in envs]
         self._warnings = [e._warning_number for e in envs]
+        self._warnings_before = np.concatenate(self._warnings).tolist()
         self._site_xpos = [e.mj_data.site_xpos[e.arm._site_e] for e in envs]
         # qpos, qvel, the site E and the inputs ControlledEnv._state_fine sums (ctrl, qfrc_applied,
         # xfrc_applied), env after env: _batch_advance copies them in one call
@@ -234,12 +235,13 @@ class ScaraTrackingBatch(BatchedScenario):
         an env that fails one gets the env's own verdict (``_warning_problem``, ``_state_problem``).
         Then the state the hooks read, from each env's data."""
         self._batch_record(act, None)
-        before = np.concatenate(self._warnings).tolist()
+        # the counters as the last step left them (only MuJoCo's steps change them within a batch)
+        before = self._warnings_before
         step = mujoco.mj_step
         for (m, d, sub, ctrl), u in zip(self._physics, act, strict=True):
             ctrl[:] = u
             step(m, d, nstep=sub)
-        after = np.concatenate(self._warnings).tolist()
+        after = self._warnings_before = np.concatenate(self._warnings).tolist()
         if self._k is not None:
             self._k += 1
         # one copy of every env's qpos, qvel, site and inputs (ControlledEnv._input_views), then views

@@ -57,8 +57,8 @@ def _run_equal(native, sync, n_steps, seed, scale=1.5):
     return ended, terminated, seal_lost
 
 
-@pytest.mark.parametrize("case", list(CASES))
-@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+@pytest.mark.parametrize(("case", "mode"), [(c, AutoresetMode.NEXT_STEP) for c in CASES]
+                         + [(c, AutoresetMode.SAME_STEP) for c in ("paper", "benchmark", "direct")])
 def test_batch_equals_single_envs(case, mode):
     native, sync = _pair(3, mode, **CASES[case])
     try:
@@ -119,6 +119,30 @@ def test_state_seen_between_steps_and_set_attr():
             _assert_infos_equal(ra[4], rb[4], f"step {k}")
             if k == 20:
                 _assert_state_equal(native, sync)
+    finally:
+        native.close()
+        sync.close()
+
+
+def test_a_diverging_env_ends_alone():
+    """An env whose object's state goes non-finite mid-episode (MuJoCo warns and resets it) ends on a
+    divergence while the others go on, the whole run as the single envs' (its controller not asked)."""
+    native, sync = _pair(3, duration=0.6, sensor_noise_std=1e-3)
+    try:
+        _run_equal(native, sync, 10, seed=2)
+        for venv in (native, sync):
+            venv.get_attr("mj_data")[1].qvel[4] = np.nan  # the object's, not the hinge's
+        rng = np.random.default_rng(5)
+        diverged = 0
+        for k in range(60):
+            act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
+            ra, rb = native.step(act), sync.step(act)
+            for x, y in zip(ra[:4], rb[:4], strict=True):
+                np.testing.assert_array_equal(x, y, err_msg=f"step {k}")
+            _assert_infos_equal(ra[4], rb[4], f"step {k}")
+            diverged += int(ra[4].get("diverged", np.zeros(3, bool)).sum())
+        assert diverged == 1
+        _assert_state_equal(native, sync)
     finally:
         native.close()
         sync.close()

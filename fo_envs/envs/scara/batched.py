@@ -240,7 +240,7 @@ class ScaraTrackingBatch(BatchedScenario):
         step = mujoco.mj_step
         for (m, d, sub, ctrl), u in zip(self._physics, act, strict=True):
             ctrl[:] = u
-            step(m, d, nstep=sub)
+            step(m, d, sub)  # (nstep: positional, cheaper than the keyword)
         after = self._warnings_before = np.concatenate(self._warnings).tolist()
         if self._k is not None:
             self._k += 1

@@ -158,7 +158,6 @@ class ScaraTrackingBatch(BatchedScenario):
             if key not in _MOTIONS and len(_MOTIONS) >= 4:
                 del _MOTIONS[next(iter(_MOTIONS))]
             self._motion_refs = _MOTIONS.setdefault(key, {})
-        self._s, self._v, self._a = np.zeros((n, 1)), np.zeros((n, 1)), np.zeros((n, 1))
 
     # ---- state ------------------------------------------------------------------------
     def scatter(self, i):
@@ -283,19 +282,20 @@ class ScaraTrackingBatch(BatchedScenario):
         if self._setpoints is None:  # a set point of another kind: its own call
             refs = [env.setpoint(ti) for env, ti in zip(self.envs, t.tolist(), strict=True)]
             return tuple(np.stack([np.asarray(r[j], dtype=float) for r in refs]) for j in range(3))
-        s, v, a = self._s, self._v, self._a
-        move, done = [0] * self.n, []
+        sva, move, done = [], [], []
         for i, (sp, ti) in enumerate(zip(self._setpoints, t.tolist(), strict=True)):
             seg = self._seg[i]
             k = math.floor(ti / seg) if ti > 0 else 0
             if k >= self._n_segments[i]:
                 done.append(i)
-                s[i], v[i], a[i] = 0.0, 0.0, 0.0
+                sva.append((0.0, 0.0, 0.0))
+                move.append(0)
                 continue
             si, vi, ai = sp.profile(ti - k * seg)
             # go: x0 + s dx, v dx, a dx; return: x0 + (1 - s) dx, -v dx, -a dx (the same products)
-            s[i], v[i], a[i] = (si, vi, ai) if k % 2 == 0 else (1.0 - si, -vi, -ai)
-            move[i] = k // 2
+            sva.append((si, vi, ai) if k % 2 == 0 else (1.0 - si, -vi, -ai))
+            move.append(k // 2)
+        s, v, a = np.array(sva).T[:, :, None]
         dx = self.moves[self._rows, move]
         x, xd, xdd = self.x0 + s * dx, v * dx, a * dx
         for i in done:  # past the motion: x0 at rest

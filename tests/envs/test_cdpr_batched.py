@@ -172,6 +172,31 @@ def test_cable_law_apd_and_nmpc_products_equal_the_single_envs():
             assert env.nmpc.f_prev.tolist() == ref.f_prev.tolist()
 
 
+def test_a_cable_slack_as_it_breaks_is_not_in_the_slack_term():
+    """The slack term sums the cables intact after the step's break (``_scenario_reward_terms`` reads
+    the broken cables after the classical command broke one): a cable slack over the physics steps just
+    before it breaks is left out of it (and of the slack cost)."""
+    kw = dict(duration=0.03, break_time=37 * 5e-4, broken_cable=4, action_mode="direct")
+    native, sync = _pair(2, **kw)
+    try:
+        native.reset(seed=0)
+        sync.reset(seed=0)
+        rng = np.random.default_rng(0)  # cable 4 goes slack at step 36, as it breaks
+        seen = False
+        for k in range(60):
+            act = np.tile(rng.uniform(-1.5, 1.5, 4), (2, 1))
+            ra, rb = native.step(act), sync.step(act)
+            for x, y in zip(ra[:4], rb[:4], strict=True):
+                np.testing.assert_array_equal(x, y, err_msg=f"step {k}")
+            _assert_infos_equal(_no_clock(ra[4]), _no_clock(rb[4]), f"step {k}")
+            slack, broken = sync.get_attr("slack_steps")[0], sync.get_attr("robot")[0].broken
+            seen |= bool(slack[3] > 0 and broken[3])
+        assert seen
+    finally:
+        native.close()
+        sync.close()
+
+
 def test_state_seen_between_steps_and_set_attr():
     """Mid-episode, an env's attributes (MuJoCo state, the robot, the controllers' memory, metrics, log)
     are the single env's; set_attr changes what the next steps compute, as it does for the single envs."""

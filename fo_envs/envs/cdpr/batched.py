@@ -462,11 +462,14 @@ class CableFailureRecoveryBatch(BatchedScenario):
     def _batch_reward_terms(self, act):  # _scenario_reward_terms
         dt = self.control_dt
         # Python's sums from 0 over the cables, left to right, of the slack counts, the peaks over f_max
-        # and the squared commands, the three at once: rows of ``per_cable``. ``slack`` sums the intact
-        # cables' counts: a broken cable's is 0.0 (its count times _alive), and adding 0.0 to a sum of
-        # counts changes nothing; 0 + x is x for each first term (none is -0.0)
+        # and the squared commands, the three at once: rows of ``per_cable``. ``slack`` sums the cables
+        # intact now (a cable that broke at this step's sample may have been slack over its physics
+        # steps): a broken cable's count is replaced by 0.0, and adding 0.0 to a sum of counts changes
+        # nothing; 0 + x is x for each first term (none is -0.0)
         per_cable = self.per_cable
         per_cable[0] = self.slack
+        if self.any_failed:
+            np.copyto(per_cable[0], 0.0, where=self.broken)
         p = per_cable[1]
         np.divide(self.peak, self.f_max, out=p)
         p -= 1.0

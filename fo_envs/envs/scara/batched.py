@@ -64,7 +64,8 @@ class ScaraTrackingBatch(BatchedScenario):
 
     #: the env's hooks whose array forms this class is: an env class that overrides one of them (a
     #: subclass of the env, e.g. a study's) has each env step itself (``step``)
-    MIRRORED = ("step", "_step_tail", "_advance_physics", "_actuator_command", "_observation",
+    MIRRORED = ("step", "_step_tail", "command_from_action", "_delayed", "_saturated", "_advance_physics",
+                "_actuator_command", "_observation",
                 "_scenario_classical_command", "_scenario_obs_values", "_reference", "tracking_error",
                 "_scenario_record", "_true_error", "_over_error_limit", "_scenario_reward_terms",
                 "_scenario_terminated", "_scenario_cost_terms", "_scenario_info")

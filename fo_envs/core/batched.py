@@ -85,6 +85,7 @@ class BatchedScenario:
         self.cost_keys: list[tuple[str, ...]] = [()] * n
         self._keys_complete: tuple[str, ...] | None = None  # every env's keys hold these terms
         self.ready = np.zeros(n, dtype=bool)  # reset, and not ended since
+        self.failed: dict[int, str] = {}
         for i in range(n):
             self.gather(i)
 
@@ -143,6 +144,9 @@ class BatchedScenario:
         self.applied = u
         act = self._batch_actuator_command(u)
         problems = self._batch_advance(act)  # {env: cause} of a bad physics step
+        #: this step's envs whose physics went wrong: the later hooks compute their rows (discarded)
+        #: but must not draw noise or touch an env's caches for them, as the single env does not run them
+        self.failed = problems
         self.step_count += 1
         for i in problems:  # the env's state as it was when its step went wrong
             self.scatter(i)

@@ -107,7 +107,7 @@ class InertialAxisBatch(BatchedScenario):
         theta = self.data.qpos.copy()
         if self.noisy:
             for i, env in enumerate(self.envs):
-                if env.sensor_noise_std > 0:
+                if env.sensor_noise_std > 0 and i not in self.failed:  # the single env draws none then
                     theta[i] += float(env.np_random.normal(0.0, env.sensor_noise_std))
         e = self.measured = self.theta_r - theta
         self.hist[1:] = self.hist[:-1]

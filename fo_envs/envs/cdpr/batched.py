@@ -70,11 +70,11 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.break_at = np.zeros(n)  # the same, inf once broken
         self.t_break = np.zeros(n)
         self.broken = np.zeros((n, 4), dtype=bool)
-        self.failed = np.zeros(n, dtype=bool)
+        self.broke = np.zeros(n, dtype=bool)  # the env's ``failed``: a cable has broken
         self.crashed = np.zeros(n, dtype=bool)
         self.faulted = np.zeros(n, dtype=bool)
         self.xfrc_zero = np.zeros(n, dtype=bool)
-        self.any_failed = self.any_crashed = self.any_faulted = False  # failed.any() etc., kept as bools
+        self.any_broke = self.any_crashed = self.any_faulted = False  # broke.any() etc., kept as bools
         self.measured = np.zeros((n, 2))
         self.qpos, self.qvel = np.zeros((n, 6)), np.zeros((n, 6))
         self.forces, self.peak, self.slack = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
@@ -110,7 +110,6 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.slack_den = np.zeros(n, dtype=np.int64)  # n_substeps * the number of intact cables
         self.per_cable = np.zeros((3, n, 4))  # the reward's sums over the cables (_batch_reward_terms)
         self.gen = np.zeros((n, 6))  # the cable law's generalized forces, per physics step
-        self._problems: dict[int, str] = {}
         super().__init__(envs)
 
     # ---- state ------------------------------------------------------------------------
@@ -147,8 +146,8 @@ class CableFailureRecoveryBatch(BatchedScenario):
         """The broken cables of env i and the cable law's constants (``CableRobot._pack``)."""
         rob = self.envs[i].robot
         self.broken[i] = rob.broken
-        self.failed[i] = rob.any_broken
-        self.any_failed = bool(self.failed.any())
+        self.broke[i] = rob.any_broken
+        self.any_broke = bool(self.broke.any())
         self.break_at[i] = np.inf if rob.any_broken else self.t_break_eps[i]  # the break test's threshold
         self.slack_den[i] = self.sub * sum(not b for b in rob.broken.tolist())
         for c, (bx, by, l0, ld, alive) in enumerate(rob._cables):
@@ -166,7 +165,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
     # ---- the hooks ----------------------------------------------------------------------
     def _batch_actuator_command(self, u):  # _actuator_command: clip to [0, f_max]; the broken drive idles
         f = u.clip(0.0, self.f_max)  # np.clip
-        if self.nmpc_mode and self.any_failed:
+        if self.nmpc_mode and self.any_broke:
             f = np.where(self.broken, 0.0, f)
         return f
 
@@ -211,7 +210,6 @@ class CableFailureRecoveryBatch(BatchedScenario):
                                self.forces], axis=1).tolist()
         for env, row in zip(self.envs, rows, strict=True):
             env._log.append(row)
-        self._problems = problems
         return problems
 
     def _advance_scalar(self, torque):
@@ -320,7 +318,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         f = self.kc / l_tot * dl + self.damping * (-(uv[:, 0] + uv[:, 1]) - v[:, 2:6] * self.r_d)
         if not self.may_push:  # the damper may not push (eq. 6)
             f = np.where(f < 0.0, 0.0, f)
-        f = np.where((dl > 0.0) & self.alive if self.any_failed else dl > 0.0, f, 0.0)
+        f = np.where((dl > 0.0) & self.alive if self.any_broke else dl > 0.0, f, 0.0)
         fu = f[:, None, :] * u
         s = 0.0 + fu[:, :, 0]
         for c in (1, 2, 3):
@@ -334,7 +332,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         n = self.n
         t = self.step_count * self.control_dt
         q, v = self.qpos, self.qvel
-        skip = self._problems  # diverged: the env computes no command (nor draws noise)
+        skip = self.failed  # the base's: this step's diverged envs compute no command, draw no noise
         # the break (rare): the env's own calls, in its order
         breaking = t >= self.break_at
         for i in np.flatnonzero(breaking).tolist() if True in breaking.tolist() else ():
@@ -356,8 +354,8 @@ class CableFailureRecoveryBatch(BatchedScenario):
             r_meas[i] += self.envs[i].np_random.normal(0.0, self.noise[i], 2)
         self.measured = r_meas
         f = np.zeros((n, 4))
-        some_nmpc = self.nmpc_mode and self.any_failed
-        nmpc = self.failed if some_nmpc else np.zeros(n, dtype=bool)
+        some_nmpc = self.nmpc_mode and self.any_broke
+        nmpc = self.broke if some_nmpc else np.zeros(n, dtype=bool)
         apd = ~nmpc
         if some_nmpc:
             idx = [i for i in np.flatnonzero(nmpc).tolist() if i not in skip]
@@ -369,7 +367,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
                 fs = env.nmpc.command(r_meas[i], v[i, 0:2])
                 env.solve_times_ns.append(time.perf_counter_ns() - t0)
                 f[i, env.nmpc.active] = fs
-        if not some_nmpc or not self.failed.all():  # some env on the APD
+        if not some_nmpc or not self.broke.all():  # some env on the APD
             r = self.r_d
             l_meas = self.l_free0 + q[:, 2:6] * r  # CableRobot.measured_lengths
             ld_meas = v[:, 2:6] * r
@@ -457,7 +455,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         ij = np.rint((self.measured - self.grid0) / self.grid_step)  # int(round(...)): half to even
         ok = ((ij >= 0) & (ij < self.grid_size)).all(axis=1)
         k = np.where(ok[:, None], ij, 0).astype(np.intp)
-        return ok & self.inside[self.failed.view(np.int8), self.rows, k[:, 1], k[:, 0]]
+        return ok & self.inside[self.broke.view(np.int8), self.rows, k[:, 1], k[:, 0]]
 
     def _batch_reward_terms(self, act):  # _scenario_reward_terms
         dt = self.control_dt
@@ -468,7 +466,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         # nothing; 0 + x is x for each first term (none is -0.0)
         per_cable = self.per_cable
         per_cable[0] = self.slack
-        if self.any_failed:
+        if self.any_broke:
             np.copyto(per_cable[0], 0.0, where=self.broken)
         p = per_cable[1]
         np.divide(self.peak, self.f_max, out=p)
@@ -481,12 +479,11 @@ class CableFailureRecoveryBatch(BatchedScenario):
         sums += per_cable[:, :, 2]
         sums += per_cable[:, :, 3]
         slack, peak, effort = sums
-        failed = self.failed
-        if self.any_failed:
+        if self.any_broke:
             v = self.qvel
             vv = v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1]  # v @ v on 2 entries
-            motion = np.where(failed, -vv * dt, 0.0)
-            outside = np.where(failed & ~self.sew, self.outside_dt, 0.0)
+            motion = np.where(self.broke, -vv * dt, 0.0)
+            outside = np.where(self.broke & ~self.sew, self.outside_dt, 0.0)
         else:
             motion, outside = np.zeros(self.n), np.zeros(self.n)
         return {
@@ -510,7 +507,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         out[:, 2:4], out[:, 4:8], out[:, 8:12] = v[:, 0:2], self.forces, v[:, 2:6]
         out[:, 12:16], out[:, 16:20], out[:, 20] = self.classical, self.broken, self.sew
         since = t - self.t_break
-        out[:, 21] = np.where(self.failed & (since > 0.0), since, 0.0)  # max(0.0, ...) if failed else 0.0
+        out[:, 21] = np.where(self.broke & (since > 0.0), since, 0.0)  # max(0.0, ...) if failed else 0.0
         out[:, 22] = np.hypot(v[:, 0], v[:, 1])
         out[:, 23] = t / self.duration
         return out
@@ -521,5 +518,5 @@ class CableFailureRecoveryBatch(BatchedScenario):
                 "force_limit": (self.peak > self.f_max).any(axis=1).astype(float)}
 
     def _batch_info(self):  # _scenario_info
-        return {"crash": self.crashed.copy(), "failed": self.failed.copy(),
+        return {"crash": self.crashed.copy(), "failed": self.broke.copy(),
                 "cable_forces": self.forces.copy(), "apd_faulted": self.faulted.copy()}

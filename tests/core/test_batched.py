@@ -77,3 +77,18 @@ def test_column_infos_are_stack_infos_and_join_and_pickle():
     # batches whose leaves differ are not joined (the vector env then merges their dicts)
     other = ColumnInfos(2, [(("time",), np.zeros(2))])
     assert ColumnInfos.join([ca, other]) is None
+
+
+def test_a_subclass_with_a_step_hook_of_its_own_steps_env_by_env():
+    from fo_envs.envs.inertial_axis.env import InertialAxisEnv
+
+    class OwnReward(InertialAxisEnv):
+        def _scenario_reward_terms(self, command):
+            return {"zero": 0.0}
+
+    class SameSteps(InertialAxisEnv):
+        def _scenario_metrics(self):  # per env, in the env objects: the batch still fits
+            return {**super()._scenario_metrics(), "extra": 1.0}
+
+    assert batched_class(OwnReward, OwnReward().keywords) is None
+    assert batched_class(SameSteps, SameSteps().keywords) is not None

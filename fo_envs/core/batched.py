@@ -255,6 +255,12 @@ class BatchedScenario:
         Default: the base's ``_advance_physics`` (the metrics sample at t_k, then the command held
         over the period) of each env's own MuJoCo model, the samples through ``_batch_record``."""
         self._batch_record(act, self.step_count * self.control_dt)
+        return self._step_own_models(act)
+
+    def _step_own_models(self, act: np.ndarray) -> dict[int, str]:
+        """Hold each row of ``act`` on its env's own MuJoCo model over a control period, with the base's
+        checks after it (a changed warning counter, then a non-finite state or input: the env's own
+        ``_warning_problem`` and ``_state_problem`` say why); return {env: cause}."""
         problems = {}
         for i, env in enumerate(self.envs):
             before = env._warning_number.tolist()

@@ -431,18 +431,7 @@ class CableAnkleRehabBatch(BatchedScenario):
             np.array(t)[:, None], q, q_ref, tensions, ideal_t, np.sqrt(_dot(f_r, f_r))[:, None],
             ideal_load[:, None], np.array([v[2] for v in self.views]), self._pose_lengths(rows, q_ref), m_pat,
             act], axis=1)
-        problems = {}
-        for i, env in enumerate(self.envs):
-            before = env._warning_number.tolist()
-            env._ctrl[:] = act[i]
-            mujoco.mj_step(env.mj_model, env.mj_data, nstep=env.n_substeps)
-            cause = None
-            if env._warning_number.tolist() != before:
-                cause = env._warning_problem(np.array(before)[env._DIVERGENCE_WARNINGS])
-            if cause is None and not env._state_fine():
-                cause = env._state_problem()
-            if cause is not None:
-                problems[i] = cause
+        problems = self._step_own_models(act)
         self._bad = set(problems)
         return problems
 

@@ -268,14 +268,13 @@ class VacuumGripperGraspBatch(BatchedScenario):
         return wrench
 
     def _batch_advance(self, act):
-        """``VacuumGripperGraspEnv._advance_physics`` of every env: the MVF at the start (the env's
-        own ``_mvf``), the control period's physics steps (``VacuumGripperSim.advance``: the force law
-        on arrays of N, then ``mj_step`` of each env's own model), the MVF at the end, the sample; with
-        the base's divergence checks per env."""
+        """``VacuumGripperGraspEnv._advance_physics`` of every env: the MVF of the object carried at the
+        start (``_mvfs``), the control period's physics steps (``VacuumGripperSim.advance``: the force
+        law on arrays of N, then ``mj_step`` of each env's own model), the MVF at the end, the sample;
+        with the base's divergence checks per env (``ControlledEnv.step``'s)."""
         n, dt, envs = self.n, self.dt, self.envs
-        fv = np.clip(act[:, 1], 0.0, self.capacity)  # _vacuum
+        fv_sample = fv = np.clip(act[:, 1], 0.0, self.capacity)  # _vacuum
         alpha = act[:, 0].copy()  # the action's alpha drives the hinge
-        fv_l = fv.tolist()
         t0 = self.step_count * self.control_dt
         e0 = self.theta_f - self.qpos0  # _error, at the period's start
         mvf_start = self._mvfs(alpha, "object")
@@ -309,7 +308,7 @@ class VacuumGripperGraspBatch(BatchedScenario):
         mvf_end = self._mvfs(alpha, "object")
         rows = np.arange(n)
         k = self.step_count
-        self.samples[rows, k] = np.stack([t0, e0, alpha, np.array(fv_l),
+        self.samples[rows, k] = np.stack([t0, e0, alpha, fv_sample,
                                           np.where(mvf_end > mvf_start, mvf_end, mvf_start)], axis=1)
         problems = {}
         for i, env in enumerate(envs):  # the base's checks (ControlledEnv.step), per env

@@ -4,10 +4,9 @@ step (observations, rewards, flags, the whole infos, the state an env shows afte
 
 from __future__ import annotations
 
-import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.vector import AutoresetMode, SyncVectorEnv
+from gymnasium.vector import AutoresetMode
 
 from fo_envs.core.batched import batched_class
 from fo_envs.envs.ankle import batched as B
@@ -20,7 +19,7 @@ from fo_envs.envs.ankle.model import (
     rotation_and_rate_matrix,
 )
 from fo_envs.registry import register_all
-from tests.core.test_vector import _assert_infos_equal
+from tests.envs.batched_checks import bits_equal, episodes_ended, run_equal, step_equal, vector_and_sync
 
 register_all()
 
@@ -39,39 +38,12 @@ CASES = {
 }
 
 
-def _pair(n, autoreset=AutoresetMode.NEXT_STEP, **kw):
-    native = gym.make_vec(ID, num_envs=n, workers=1, autoreset_mode=autoreset, **kw)
-    sync = SyncVectorEnv([lambda: gym.make(ID, **kw)] * n, autoreset_mode=autoreset)
-    return native, sync
-
-
-def _bits_equal(x, y, msg):
-    x, y = np.ascontiguousarray(np.atleast_1d(x)), np.ascontiguousarray(np.atleast_1d(y))
-    np.testing.assert_array_equal(x, y, err_msg=msg)
-    assert x.dtype == y.dtype and np.array_equal(x.view(np.uint8), y.view(np.uint8)), msg  # -0.0 too
-
-
-def _step_equal(native, sync, act, msg):
-    ra, rb = native.step(act), sync.step(act)
-    for x, y in zip(ra[:4], rb[:4], strict=True):
-        _bits_equal(x, y, msg)
-    _assert_infos_equal(ra[4], rb[4], msg)
-    return ra
+def _pair(n, autoreset=AutoresetMode.NEXT_STEP, **kw):  # (the env has a keyword ``mode``)
+    return vector_and_sync(ID, n, autoreset, **kw)
 
 
 def _run_equal(native, sync, n_steps, seed, scale=1.5):
-    """Random actions beyond [-1, 1] (clipped; with the command limit, the actuators' limits)."""
-    rng = np.random.default_rng(seed)
-    a, ai = native.reset(seed=seed)
-    b, bi = sync.reset(seed=seed)
-    _bits_equal(a, b, "reset")
-    _assert_infos_equal(ai, bi)
-    ended = 0
-    for k in range(n_steps):
-        act = rng.uniform(-scale, scale, native.action_space.shape).astype(np.float32)
-        ra = _step_equal(native, sync, act, f"step {k}")
-        ended += int((ra[2] | ra[3]).sum())
-    return ended
+    return episodes_ended(run_equal(native, sync, n_steps, seed, -scale, scale))
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -129,7 +101,7 @@ def test_direct_actions_reach_the_limits_and_end_early():
         early = saturated = 0
         for k in range(120):
             act = np.sign(rng.normal(size=native.action_space.shape)).astype(np.float32) * 3
-            ra = _step_equal(native, sync, act, f"step {k}")
+            ra = step_equal(native, sync, act, f"step {k}")
             early += int(ra[2].sum())
             applied = np.array(native.get_attr("applied_command")) if k % 20 == 0 else None
             if applied is not None:
@@ -149,7 +121,7 @@ def _assert_state_equal(native, sync):
             if isinstance(x, dict):
                 assert x == y, name
             else:
-                _bits_equal(np.asarray(x, dtype=float) if x is not None else np.nan,
+                bits_equal(np.asarray(x, dtype=float) if x is not None else np.nan,
                             np.asarray(y, dtype=float) if y is not None else np.nan, name)
     for name in ("measurement", "safety"):
         for x, y in zip(native.get_attr(name), sync.get_attr(name), strict=True):
@@ -157,24 +129,24 @@ def _assert_state_equal(native, sync):
             for f in x._fields:
                 a, b = getattr(x, f), getattr(y, f)
                 assert type(a) is type(b), (name, f)
-                _bits_equal(a, b, f"{name}.{f}")
+                bits_equal(a, b, f"{name}.{f}")
     for x, y in zip(native.get_attr("pid"), sync.get_attr("pid"), strict=True):
-        _bits_equal(x.integral, y.integral, "pid.integral")
-        _bits_equal(x._prev, y._prev, "pid._prev")
+        bits_equal(x.integral, y.integral, "pid.integral")
+        bits_equal(x._prev, y._prev, "pid._prev")
     for x, y in zip(native.get_attr("admittance"), sync.get_attr("admittance"), strict=True):
-        _bits_equal(x.q, y.q, "admittance.q")
-        _bits_equal(x.rate, y.rate, "admittance.rate")
+        bits_equal(x.q, y.q, "admittance.q")
+        bits_equal(x.rate, y.rate, "admittance.rate")
     for x, y in zip(native.get_attr("mj_data"), sync.get_attr("mj_data"), strict=True):
         for f in ("qpos", "qvel", "act", "ctrl", "xfrc_applied", "cfrc_int", "actuator_force"):
-            _bits_equal(getattr(x, f), getattr(y, f), f"mj_data.{f}")
+            bits_equal(getattr(x, f), getattr(y, f), f"mj_data.{f}")
         assert x.time == y.time
     for x, y in zip(native.get_attr("metrics"), sync.get_attr("metrics"), strict=True):
         for p, q in zip(x.arrays(), y.arrays(), strict=True):
-            _bits_equal(p, q, "metrics")
+            bits_equal(p, q, "metrics")
     for x, y in zip(native.call("samples"), sync.call("samples"), strict=True):
         assert x.keys() == y.keys()
         for k in x:
-            _bits_equal(x[k], y[k], f"samples[{k!r}]")
+            bits_equal(x[k], y[k], f"samples[{k!r}]")
 
 
 @pytest.mark.parametrize("case", ["paper", "cooperative, benchmark"])
@@ -192,7 +164,7 @@ def test_state_seen_between_steps_and_set_attr(case):
         rng = np.random.default_rng(9)
         for k in range(40):  # through an episode's end, from the changed state
             act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
-            _step_equal(native, sync, act, f"step {k}")
+            step_equal(native, sync, act, f"step {k}")
             if k == 11:
                 _assert_state_equal(native, sync)
     finally:
@@ -208,12 +180,12 @@ def test_a_diverging_env_ends_alone():
         _run_equal(native, sync, 5, seed=0)
         for venv in (native, sync):
             venv.set_attr("extra_patient_moment", [np.zeros(3), np.array([0.0, 1e11, 0.0]), np.zeros(3)])
-        ra = _step_equal(native, sync, np.zeros(native.action_space.shape, np.float32), "diverging step")
+        ra = step_equal(native, sync, np.zeros(native.action_space.shape, np.float32), "diverging step")
         assert ra[2].tolist() == [False, True, False] and ra[4]["diverged"][1]
         for venv in (native, sync):
             venv.set_attr("extra_patient_moment", [np.zeros(3)] * 3)
         for k in range(10):
-            _step_equal(native, sync, np.zeros(native.action_space.shape, np.float32), f"step {k}")
+            step_equal(native, sync, np.zeros(native.action_space.shape, np.float32), f"step {k}")
     finally:
         native.close()
         sync.close()
@@ -244,29 +216,29 @@ def test_stacked_model_functions_are_the_models_row_by_row():
     r, e = B.rotations(q, rate=True)
     for i in range(k):
         ri, ei = rotation_and_rate_matrix(q[i])
-        _bits_equal(r[i], ri, "rotation_and_rate_matrix")
-        _bits_equal(r[i], rotation(*q[i]), "rotation")
-        _bits_equal(e[i], ei, "rate matrix")
-    _bits_equal(B.angles_from_rotations(r), np.array([angles_from_rotation(x) for x in r]), "angles")
+        bits_equal(r[i], ri, "rotation_and_rate_matrix")
+        bits_equal(r[i], rotation(*q[i]), "rotation")
+        bits_equal(e[i], ei, "rate matrix")
+    bits_equal(B.angles_from_rotations(r), np.array([angles_from_rotation(x) for x in r]), "angles")
     foot, shank = np.stack([geom.foot_points] * k), np.stack([geom.shank_points] * k)
     a, b = geom.shank_points, geom.foot_points
     const = np.stack([(a * a).sum(1) + (b * b).sum(1)] * k)
     lengths = np.array([geom.cable_lengths(x) for x in r])
-    _bits_equal(B.cable_lengths(const, shank, foot, r), lengths, "cable_lengths")
+    bits_equal(B.cable_lengths(const, shank, foot, r), lengths, "cable_lengths")
     pt, qt = B.structure_matrices(foot, shank, r)
     f, mm = B.external_wrenches(np.stack([geom.foot_com] * k), np.full(k, geom.foot_mass), np.zeros(k), r, m)
     out, feasible = B.statics(pt, qt, f, mm, np.full(k, 2.0))
     assert feasible.sum() > k // 2
     for i in range(k):
         p1, q1 = geom.structure_matrices(r[i])
-        _bits_equal(pt[i], p1, "P^T")
+        bits_equal(pt[i], p1, "P^T")
         assert pt[i].strides == p1.strides and qt[i].strides == q1.strides  # BLAS's path on them
-        _bits_equal(qt[i], q1, "Q^T")
+        bits_equal(qt[i], q1, "Q^T")
         f1, m1 = geom.gravity_wrench(r[i])
-        _bits_equal(f[i], f1, "F_ext")
-        _bits_equal(mm[i], m1 + m[i] + np.zeros(3), "M_ext")
+        bits_equal(f[i], f1, "F_ext")
+        bits_equal(mm[i], m1 + m[i] + np.zeros(3), "M_ext")
         if feasible[i]:
             ref = geom.statics(r[i], f1, m1 + m[i] + np.zeros(3), 2.0)
             assert ref["feasible"]
             for key in ("tensions", "reaction", "ankle_load", "moment_residual"):
-                _bits_equal(out[key][i], ref[key], key)
+                bits_equal(out[key][i], ref[key], key)

@@ -4,16 +4,15 @@ step (observations, rewards, flags, the whole infos, the state an env shows afte
 
 from __future__ import annotations
 
-import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.vector import AutoresetMode, SyncVectorEnv
+from gymnasium.vector import AutoresetMode
 
 from fo_envs.core.batched import batched_class
 from fo_envs.envs.hybrid_2r.batched import HybridForce2RBatch
 from fo_envs.envs.hybrid_2r.env import HybridForce2REnv
 from fo_envs.registry import register_all
-from tests.core.test_vector import _assert_infos_equal
+from tests.envs.batched_checks import episodes_ended, run_equal, step_equal, vector_and_sync
 
 register_all()
 
@@ -32,31 +31,11 @@ CASES = {
 
 
 def _pair(n, mode=AutoresetMode.NEXT_STEP, **kw):
-    native = gym.make_vec(ID, num_envs=n, workers=1, autoreset_mode=mode, **kw)
-    sync = SyncVectorEnv([lambda: gym.make(ID, **kw)] * n, autoreset_mode=mode)
-    return native, sync
-
-
-def _step_equal(native, sync, act, k):
-    ra, rb = native.step(act), sync.step(act)
-    for x, y in zip(ra[:4], rb[:4], strict=True):
-        np.testing.assert_array_equal(x, y, err_msg=f"step {k}")
-    _assert_infos_equal(ra[4], rb[4], f"step {k}")
-    return ra
+    return vector_and_sync(ID, n, mode, **kw)
 
 
 def _run_equal(native, sync, n_steps, seed, scale=1.5):
-    rng = np.random.default_rng(seed)
-    a, ai = native.reset(seed=seed)
-    b, bi = sync.reset(seed=seed)
-    np.testing.assert_array_equal(a, b)
-    _assert_infos_equal(ai, bi)
-    ended = 0
-    for k in range(n_steps):
-        act = rng.uniform(-scale, scale, native.action_space.shape).astype(np.float32)
-        ra = _step_equal(native, sync, act, k)
-        ended += int((ra[2] | ra[3]).sum())
-    return ended
+    return episodes_ended(run_equal(native, sync, n_steps, seed, -scale, scale))
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -85,7 +64,7 @@ def test_contact_lost_and_force_peaks_are_seen():
         seen = {"contact": set(), "force_peak": set(), "contact_lost": set(), "force_limit": set()}
         for k in range(120):
             act = rng.uniform(-1.5, 1.5, native.action_space.shape).astype(np.float32)
-            info = _step_equal(native, sync, act, k)[4]
+            info = step_equal(native, sync, act, f"step {k}")[4]
             terms = info.get("reward_terms", {})
             costs = info.get("cost_terms", {})
             for name in ("contact", "force_peak"):
@@ -112,7 +91,7 @@ def test_divergences_end_some_envs_while_the_others_go_on():
         for k in range(80):
             act = (rng.uniform(-1.0, 1.0, native.action_space.shape) * (rng.uniform(size=(4, 1)) < 0.1)
                    ).astype(np.float32)
-            info = _step_equal(native, sync, act, k)[4]
+            info = step_equal(native, sync, act, f"step {k}")[4]
             diverged = info["diverged"][info["_diverged"]]
             mixed += int(diverged.any() and not diverged.all())
         assert mixed >= 2
@@ -172,11 +151,11 @@ def test_state_seen_between_steps_and_set_attr(case):
         rng = np.random.default_rng(9)
         for k in range(60):  # on from the changed state; the state again after more steps
             act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
-            _step_equal(native, sync, act, k)
+            step_equal(native, sync, act, f"step {k}")
         _assert_same_state(native, sync)
         for k in range(40):  # through the episode's end
             act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
-            _step_equal(native, sync, act, k)
+            step_equal(native, sync, act, f"step {k}")
     finally:
         native.close()
         sync.close()

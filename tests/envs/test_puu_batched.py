@@ -4,10 +4,9 @@ and every env of the batch is the single env of its seed, bit for bit, in every 
 
 from __future__ import annotations
 
-import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.vector import AutoresetMode, SyncVectorEnv
+from gymnasium.vector import AutoresetMode
 from numpy.linalg import _umath_linalg
 
 from fo_envs.core.batched import batched_class
@@ -15,6 +14,7 @@ from fo_envs.envs.puu.batched import PuuContactBatch, _dot, _matvec, reference_t
 from fo_envs.envs.puu.env import PuuContactEnv
 from fo_envs.registry import register_all
 from tests.core.test_vector import _assert_infos_equal
+from tests.envs.batched_checks import bits_equal, episodes_ended, run_equal, vector_and_sync
 
 register_all()
 
@@ -32,32 +32,11 @@ CASES = {
 
 
 def _pair(n, mode=AutoresetMode.NEXT_STEP, **kw):
-    native = gym.make_vec(ID, num_envs=n, workers=1, autoreset_mode=mode, **kw)
-    sync = SyncVectorEnv([lambda: gym.make(ID, **kw)] * n, autoreset_mode=mode)
-    return native, sync
-
-
-def _bits_equal(x, y, what):
-    """Equal bit for bit (assert_array_equal takes -0.0 for 0.0)."""
-    x, y = np.asarray(x), np.asarray(y)
-    assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes(), what
+    return vector_and_sync(ID, n, mode, **kw)
 
 
 def _run_equal(native, sync, n_steps, seed, scale=1.5):
-    rng = np.random.default_rng(seed)
-    a, ai = native.reset(seed=seed)
-    b, bi = sync.reset(seed=seed)
-    np.testing.assert_array_equal(a, b)
-    _assert_infos_equal(ai, bi)
-    ended = 0
-    for k in range(n_steps):
-        act = rng.uniform(-scale, scale, native.action_space.shape).astype(np.float32)
-        ra, rb = native.step(act), sync.step(act)
-        for x, y in zip(ra[:4], rb[:4], strict=True):
-            _bits_equal(x, y, f"step {k}")
-        _assert_infos_equal(ra[4], rb[4], f"step {k}")
-        ended += int((ra[2] | ra[3]).sum())
-    return ended
+    return episodes_ended(run_equal(native, sync, n_steps, seed, -scale, scale))
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -98,7 +77,7 @@ def test_benchmark_episode_ends_at_different_steps():
             act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
             ra, rb = native.step(act), sync.step(act)
             for x, y in zip(ra[:4], rb[:4], strict=True):
-                _bits_equal(x, y, f"step {k}")
+                bits_equal(x, y, f"step {k}")
             _assert_infos_equal(ra[4], rb[4], f"step {k}")
             if ra[3].any():
                 ends.append(k)
@@ -120,7 +99,7 @@ def test_early_terminations_and_the_optional_term():
         for k in range(150):
             act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
             ra, rb = native.step(act), sync.step(act)
-            _bits_equal(ra[1], rb[1], f"step {k}")
+            bits_equal(ra[1], rb[1], f"step {k}")
             _assert_infos_equal(ra[4], rb[4], f"step {k}")
             terminated += int(ra[2].sum())
             terms = ra[4].get("reward_terms", {})
@@ -138,23 +117,23 @@ def _state_equal(native, sync):
             if isinstance(x, dict):
                 assert x == y, name
             else:
-                _bits_equal(np.array(x), np.array(y), name)
+                bits_equal(np.array(x), np.array(y), name)
     for name in ("measurement", "truth"):
         for x, y in zip(native.get_attr(name), sync.get_attr(name), strict=True):
             assert type(x) is type(y)
             for p, q in zip(x, y, strict=True):
-                _bits_equal(np.asarray(p), np.asarray(q), name)
+                bits_equal(np.asarray(p), np.asarray(q), name)
     for x, y in zip(native.get_attr("controller"), sync.get_attr("controller"), strict=True):
-        _bits_equal(x._half._hist, y._half._hist, "hist")
-        _bits_equal(x._e_prev, y._e_prev, "e_prev")
-        _bits_equal(x.last_half_derivative, y.last_half_derivative, "half")
+        bits_equal(x._half._hist, y._half._hist, "hist")
+        bits_equal(x._e_prev, y._e_prev, "e_prev")
+        bits_equal(x.last_half_derivative, y.last_half_derivative, "half")
     for x, y in zip(native.get_attr("mj_data"), sync.get_attr("mj_data"), strict=True):
-        _bits_equal(x.qpos, y.qpos, "qpos")
-        _bits_equal(x.qvel, y.qvel, "qvel")
+        bits_equal(x.qpos, y.qpos, "qpos")
+        bits_equal(x.qvel, y.qvel, "qvel")
         assert x.time == y.time
     for x, y in zip(native.get_attr("metrics"), sync.get_attr("metrics"), strict=True):
         for p, q in zip(x.arrays(), y.arrays(), strict=True):
-            _bits_equal(p, q, "metrics")
+            bits_equal(p, q, "metrics")
 
 
 def test_state_seen_between_steps_and_set_attr():
@@ -170,7 +149,7 @@ def test_state_seen_between_steps_and_set_attr():
         for k in range(100):  # through the episode's end, from the changed state
             act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
             ra, rb = native.step(act), sync.step(act)
-            _bits_equal(ra[1], rb[1], f"step {k}")
+            bits_equal(ra[1], rb[1], f"step {k}")
             _assert_infos_equal(ra[4], rb[4], f"step {k}")
             if k == 20:
                 _state_equal(native, sync)
@@ -206,25 +185,25 @@ def test_stacked_linear_algebra_is_the_envs_per_env_call():
         return rng.normal(size=shape) * 10.0 ** rng.integers(-4, 3, size=shape)
 
     a, b = draw((n, 3)), draw((n, 3))
-    _bits_equal(_dot(a, b), np.array([float(p @ q) for p, q in zip(a, b, strict=True)]), "dot")
+    bits_equal(_dot(a, b), np.array([float(p @ q) for p, q in zip(a, b, strict=True)]), "dot")
     m = draw((n, 3, 3))
-    _bits_equal(_matvec(m, a), np.array([p @ q for p, q in zip(m, a, strict=True)]), "gemv")
-    _bits_equal(_matvec(m.transpose(0, 2, 1), a), np.array([p.T @ q for p, q in zip(m, a, strict=True)]),
+    bits_equal(_matvec(m, a), np.array([p @ q for p, q in zip(m, a, strict=True)]), "gemv")
+    bits_equal(_matvec(m.transpose(0, 2, 1), a), np.array([p.T @ q for p, q in zip(m, a, strict=True)]),
                 "gemv of the transpose")
     w, hist = draw(11), draw((n, 11, 3))
-    _bits_equal(np.matmul(w, hist), np.array([w @ h for h in hist]), "w @ hist")
+    bits_equal(np.matmul(w, hist), np.array([w @ h for h in hist]), "w @ hist")
     jac = np.ones((n, 3, 3))
     jac[:, :, :2] = rng.normal(size=(n, 3, 2)) * 0.5
-    _bits_equal(np.linalg.inv(jac), np.array([np.linalg.inv(j) for j in jac]), "inv")
+    bits_equal(np.linalg.inv(jac), np.array([np.linalg.inv(j) for j in jac]), "inv")
     lhs, rhs = draw((n, 2, 3)), draw((n, 2))
     got = _umath_linalg.lstsq(lhs, rhs[:, :, None], np.finfo(float).eps * 3, signature="ddd->ddid")[0]
-    _bits_equal(got[:, :, 0], np.array([np.linalg.lstsq(p, q, rcond=None)[0] for p, q in zip(lhs, rhs,
+    bits_equal(got[:, :, 0], np.array([np.linalg.lstsq(p, q, rcond=None)[0] for p, q in zip(lhs, rhs,
                                                                                              strict=True)]),
                 "lstsq")
     # the sums of 3 and 2 entries along the last axis are the 1-D sums
-    _bits_equal(a.sum(axis=1), np.array([r.sum() for r in a]), "sum")
+    bits_equal(a.sum(axis=1), np.array([r.sum() for r in a]), "sum")
     c = draw((n, 3, 2))
-    _bits_equal(c.sum(axis=2), np.array([r.sum(axis=1) for r in c]), "sum of 2")
+    bits_equal(c.sum(axis=2), np.array([r.sum(axis=1) for r in c]), "sum of 2")
 
 
 def test_reference_table_is_the_setpoint():
@@ -236,5 +215,5 @@ def test_reference_table_is_the_setpoint():
         x, v = reference_table(ref.x0, ref.displacements[0], ref.t_mov, ref.t_stop, t)
         for k, tk in enumerate(t.tolist()):
             xk, vk, _ = ref(tk)
-            _bits_equal(x[k], xk, f"x_d at {tk}")
-            _bits_equal(v[k], vk, f"v_d at {tk}")
+            bits_equal(x[k], xk, f"x_d at {tk}")
+            bits_equal(v[k], vk, f"v_d at {tk}")

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import math
 
-import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
@@ -20,6 +19,7 @@ from fo_envs.envs.scara.env import ScaraTrackingEnv
 from fo_envs.envs.scara.studies import StudyScara
 from fo_envs.registry import register_all
 from tests.core.test_vector import _assert_infos_equal
+from tests.envs.batched_checks import bits_equal, episodes_ended, run_equal, step_equal, vector_and_sync
 
 register_all()
 
@@ -44,40 +44,19 @@ CASES = {
 
 
 def _pair(n, mode=AutoresetMode.NEXT_STEP, **kw):
-    native = gym.make_vec(ID, num_envs=n, workers=1, autoreset_mode=mode, **kw)
-    sync = SyncVectorEnv([lambda: gym.make(ID, **kw)] * n, autoreset_mode=mode)
-    return native, sync
-
-
-def _bits_equal(x, y, msg):
-    """The same array to the bit (a -0.0 is not 0.0)."""
-    x, y = np.asarray(x), np.asarray(y)
-    if x.dtype != y.dtype or x.shape != y.shape or x.tobytes() != y.tobytes():
-        np.testing.assert_array_equal(x, y, err_msg=msg)  # says where
-        assert x.dtype == y.dtype and x.shape == y.shape, f"{msg}: {x.dtype}{x.shape} != {y.dtype}{y.shape}"
-        raise AssertionError(f"{msg}: equal values, other bits (a signed zero?)")
+    return vector_and_sync(ID, n, mode, **kw)
 
 
 def _run_equal(native, sync, n_steps, seed, scale=1.5):
     """Step both with the same random actions (beyond [-1, 1]: clipped); return how many episodes
     ended, the info keys seen and how many env steps had a torque at ``torque_limit``."""
-    rng = np.random.default_rng(seed)
-    a, ai = native.reset(seed=seed)
-    b, bi = sync.reset(seed=seed)
-    np.testing.assert_array_equal(a, b)
-    _assert_infos_equal(ai, bi)
-    ended, seen, saturated = 0, set(), 0.0
-    for k in range(n_steps):
-        act = rng.uniform(-scale, scale, native.action_space.shape).astype(np.float32)
-        ra, rb = native.step(act), sync.step(act)
-        for x, y in zip(ra[:4], rb[:4], strict=True):
-            _bits_equal(x, y, f"step {k}")
-        _assert_infos_equal(ra[4], rb[4], f"step {k}")
-        ended += int((ra[2] | ra[3]).sum())
-        for info in (ra[4], ra[4].get("final_info", {})):  # (an ending step's, in SameStep mode)
+    results = run_equal(native, sync, n_steps, seed, -scale, scale)
+    seen, saturated = set(), 0.0
+    for r in results:
+        for info in (r[4], r[4].get("final_info", {})):  # (an ending step's, in SameStep mode)
             seen |= set(info) | set(info.get("reward_terms", {}))
-        saturated += float(np.sum(ra[4].get("cost_terms", {}).get("saturation", 0.0)))
-    return ended, seen, saturated
+        saturated += float(np.sum(r[4].get("cost_terms", {}).get("saturation", 0.0)))
+    return episodes_ended(results), seen, saturated
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -136,19 +115,19 @@ def _assert_state_equal(native, sync):
             if isinstance(x, dict):
                 assert x == y, name
             else:
-                _bits_equal(x, y, name)
+                bits_equal(x, y, name)
     for x, y in zip(native.get_attr("controller"), sync.get_attr("controller"), strict=True):
         for name in ("_e_prev", "last_half_derivative"):
-            _bits_equal(getattr(x, name), getattr(y, name), name)
-        _bits_equal(x._half._hist, y._half._hist, "hist")
+            bits_equal(getattr(x, name), getattr(y, name), name)
+        bits_equal(x._half._hist, y._half._hist, "hist")
     for x, y in zip(native.get_attr("mj_data"), sync.get_attr("mj_data"), strict=True):
         for name in ("qpos", "qvel", "ctrl", "site_xpos"):
-            _bits_equal(getattr(x, name), getattr(y, name), name)
+            bits_equal(getattr(x, name), getattr(y, name), name)
         assert x.time == y.time
     for x, y in zip(native.get_attr("metrics"), sync.get_attr("metrics"), strict=True):
         assert x.n_samples == y.n_samples
         for p, q in zip(x.arrays(), y.arrays(), strict=True):
-            _bits_equal(p, q, "metrics")
+            bits_equal(p, q, "metrics")
 
 
 @pytest.mark.parametrize("kw", [dict(t_mov=0.05, t_stop=0.05), dict(task="benchmark")])
@@ -174,11 +153,8 @@ def test_state_seen_between_steps_and_set_attr(kw):
 def _run_equal_more(native, sync, n_steps, seed):
     rng = np.random.default_rng(seed)
     for k in range(n_steps):
-        act = rng.uniform(-1.2, 1.2, native.action_space.shape).astype(np.float32)
-        ra, rb = native.step(act), sync.step(act)
-        for x, y in zip(ra[:4], rb[:4], strict=True):
-            _bits_equal(x, y, f"step {k}")
-        _assert_infos_equal(ra[4], rb[4], f"step {k}")
+        step_equal(native, sync, rng.uniform(-1.2, 1.2, native.action_space.shape).astype(np.float32),
+                   f"step {k}")
 
 
 class _Circle(GoReturnSetpoint):
@@ -275,14 +251,14 @@ def test_stacked_products_are_each_envs_gemv(n):
         jac_t_v = np.matmul(np.swapaxes(jac, 1, 2), v[:, :, None])[:, :, 0]
         for i in range(n):
             j = np.array(jac[i].tolist())  # an env's own array
-            _bits_equal(jac_v[i], j @ v[i], "jac @ v")
-            _bits_equal(jac_t_v[i], j.T @ v[i], "jac.T @ v")
+            bits_equal(jac_v[i], j @ v[i], "jac @ v")
+            bits_equal(jac_t_v[i], j.T @ v[i], "jac.T @ v")
             differ += (sum(j[0, c] * v[i, c] for c in range(4)) != (j @ v[i])[0])
         for order in (10, 3, 0):
             ws, h = w[:order + 1], hist[:, :order + 1]
             half = np.matmul(ws, h)
             for i in range(n):
-                _bits_equal(half[i], ws @ np.array(h[i].tolist()), f"w @ hist, n = {order}")
+                bits_equal(half[i], ws @ np.array(h[i].tolist()), f"w @ hist, n = {order}")
     assert differ > 0, "the stacked product is needed: a left-to-right sum would not do"
 
 

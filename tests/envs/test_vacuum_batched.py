@@ -4,10 +4,9 @@ field of every step (observations, rewards, flags, the whole infos, the state an
 
 from __future__ import annotations
 
-import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.vector import AutoresetMode, SyncVectorEnv
+from gymnasium.vector import AutoresetMode
 
 from fo_envs.core.batched import batched_class
 from fo_envs.envs.vacuum.batched import VacuumGripperGraspBatch
@@ -16,6 +15,7 @@ from fo_envs.envs.vacuum.mvf import equilibrium_rhs
 from fo_envs.envs.vacuum.trajectory import planar_state_loads
 from fo_envs.registry import register_all
 from tests.core.test_vector import _assert_infos_equal
+from tests.envs.batched_checks import episodes_ended, run_equal, vector_and_sync
 
 register_all()
 
@@ -31,30 +31,16 @@ CASES = {
 
 
 def _pair(n, mode=AutoresetMode.NEXT_STEP, **kw):
-    native = gym.make_vec(ID, num_envs=n, workers=1, autoreset_mode=mode, **kw)
-    sync = SyncVectorEnv([lambda: gym.make(ID, **kw)] * n, autoreset_mode=mode)
-    return native, sync
+    return vector_and_sync(ID, n, mode, **kw)
 
 
 def _run_equal(native, sync, n_steps, seed, scale=1.5):
     """Step both with the same random actions (beyond [-1, 1]: the clip, and F_v at the cup's
     capacity); every field equal. Returns (episode ends, early terminations, steps with a seal lost)."""
-    rng = np.random.default_rng(seed)
-    a, ai = native.reset(seed=seed)
-    b, bi = sync.reset(seed=seed)
-    np.testing.assert_array_equal(a, b)
-    _assert_infos_equal(ai, bi)
-    ended = terminated = seal_lost = 0
-    for k in range(n_steps):
-        act = rng.uniform(-scale, scale, native.action_space.shape).astype(np.float32)
-        ra, rb = native.step(act), sync.step(act)
-        for x, y in zip(ra[:4], rb[:4], strict=True):
-            np.testing.assert_array_equal(x, y, err_msg=f"step {k}")
-        _assert_infos_equal(ra[4], rb[4], f"step {k}")
-        ended += int((ra[2] | ra[3]).sum())
-        terminated += int(ra[2].sum())
-        seal_lost += int((ra[4].get("cost_terms", {}).get("seal_lost", 0.0) > 0).sum())
-    return ended, terminated, seal_lost
+    results = run_equal(native, sync, n_steps, seed, -scale, scale)
+    terminated = sum(int(r[2].sum()) for r in results)
+    seal_lost = sum(int((r[4].get("cost_terms", {}).get("seal_lost", 0.0) > 0).sum()) for r in results)
+    return episodes_ended(results), terminated, seal_lost
 
 
 @pytest.mark.parametrize(("case", "mode"), [(c, AutoresetMode.NEXT_STEP) for c in CASES]

@@ -37,6 +37,31 @@ def env_info(infos: dict, i: int) -> dict:
     return out
 
 
+def env_infos(infos: dict, n: int) -> list[dict]:
+    """``[env_info(infos, i) for i in range(n)]``, each array read once for the n envs (``tolist``
+    gives the Python values ``_item`` gives one by one): measured 43 us against 115 us for the
+    8 envs of a SCARA batch."""
+    out = [{} for _ in range(n)]
+    for key, value in infos.items():
+        if key.startswith("_") and key[1:] in infos:
+            continue
+        mask = infos.get(f"_{key}")
+        if isinstance(value, dict):
+            values = env_infos(value, n)
+        elif value.ndim == 1 and value.dtype != object:
+            values = value.tolist()
+        else:  # rows of a 2-D array, or objects: as env_info gives them
+            values = [_item(value[i]) for i in range(n)]
+        if mask is None or mask.all():
+            for d, v in zip(out, values, strict=True):
+                d[key] = v
+        else:
+            for d, v, present in zip(out, values, mask.tolist(), strict=True):
+                if present:
+                    d[key] = v
+    return out
+
+
 def _item(x):
     """A NumPy scalar as the Python value the env gave (an array entry or object stays as it is)."""
     return x.item() if isinstance(x, np.generic) else x
@@ -76,6 +101,11 @@ class NativeVecEnv(VecEnv):
     def step_wait(self):
         obs, rewards, terminated, truncated, infos = self.venv.step(self._actions)
         dones = terminated | truncated
+        if not dones.any():  # the usual step: every env's info read at once
+            out = env_infos(infos, self.num_envs)
+            for info in out:
+                info["TimeLimit.truncated"] = False
+            return obs, rewards.astype(np.float32), dones, out
         out = []
         for i in range(self.num_envs):
             if dones[i]:  # the step's own info, then the reset's in reset_infos (as DummyVecEnv)

@@ -17,7 +17,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
 
 import fo_envs  # noqa: E402,F401
 from agents.train import train  # noqa: E402
-from agents.vec_env import NativeVecEnv, env_info  # noqa: E402
+from agents.vec_env import NativeVecEnv, env_info, env_infos  # noqa: E402
 
 AXIS = "fo_envs/InertialAxis-v0"
 SHORT = dict(duration=0.05)  # 10-step episodes
@@ -80,6 +80,26 @@ def test_env_info_takes_one_env_out_of_the_dict_of_arrays():
              "b": {"c": np.array([3, 4]), "_c": np.array([True, True])}, "_b": np.array([False, True])}
     assert env_info(infos, 0) == {"a": 1.0}
     assert env_info(infos, 1) == {"b": {"c": 4}}
+    assert env_infos(infos, 2) == [{"a": 1.0}, {"b": {"c": 4}}]
+
+
+def test_env_infos_is_env_info_of_every_env():
+    """The usual step's conversion (every array read once) gives each env's dict as env_info does:
+    the same keys (a masked-out key left out), values and Python types, rows of 2-D arrays, objects."""
+    from fo_envs.core.vector import stack_infos
+
+    per_env = [{"time": 0.01 * i, "diverged": False, "gain_set": i,
+                "terms": {"a": float(i), **({"b": -1.0} if i % 2 else {})}, "vec": np.arange(3.0) + i,
+                "name": f"env{i}"} for i in range(5)]
+    stacked = stack_infos(per_env)
+    got = env_infos(stacked, 5)
+    for i, info in enumerate(got):
+        want = env_info(stacked, i)
+        assert info.keys() == want.keys() and info["terms"] == want["terms"]
+        for k in ("time", "diverged", "gain_set", "name"):
+            assert info[k] == want[k] and type(info[k]) is type(want[k]), k
+        np.testing.assert_array_equal(info["vec"], want["vec"])
+        assert info == {**per_env[i], "vec": info["vec"]}
 
 
 def test_train_with_n_envs(tmp_path):

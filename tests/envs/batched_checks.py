@@ -54,3 +54,28 @@ def run_equal(native, sync, n_steps: int, seed: int, low: float = -1.5, high: fl
 def episodes_ended(results) -> int:
     """How many episodes ended over ``run_equal``'s steps."""
     return sum(int((r[2] | r[3]).sum()) for r in results)
+
+
+def check_fallback(env_id: str, batch_class: type, uncovered: list[dict], n_steps: int, infos=None,
+                   **short) -> None:
+    """The scenario's batched class covers its defaults and the benchmark task; each keyword set in
+    ``uncovered`` steps env by env (``unsupported`` says why), and such a vector env (``action_delay``,
+    with the keywords ``short``) still equals the single envs over ``n_steps`` steps (``infos``:
+    as for ``step_equal``)."""
+    from fo_envs.core.batched import batched_class
+    from fo_envs.registry import ENVS
+
+    env_class = ENVS[env_id].env_class
+    assert batched_class(env_class, env_class().keywords) is batch_class
+    assert batched_class(env_class, env_class(task="benchmark").keywords) is batch_class
+    for kw in uncovered:
+        keywords = env_class(**kw).keywords
+        assert batched_class(env_class, keywords) is None, kw
+        assert batch_class.unsupported(keywords), kw
+    native, sync = vector_and_sync(env_id, 2, action_delay=2, **short)
+    try:
+        assert native.unwrapped.batched is None
+        run_equal(native, sync, n_steps, seed=0, infos=infos)
+    finally:
+        native.close()
+        sync.close()

@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-from fo_envs.core.batched import batched_class
 from fo_envs.envs.ankle import batched as B
 from fo_envs.envs.ankle.batched import CableAnkleRehabBatch
-from fo_envs.envs.ankle.env import CableAnkleRehabEnv, FlexionExercise, Patient
+from fo_envs.envs.ankle.env import FlexionExercise, Patient
 from fo_envs.envs.ankle.model import (
     AnkleGeometry,
     angles_from_rotation,
@@ -19,7 +18,14 @@ from fo_envs.envs.ankle.model import (
     rotation_and_rate_matrix,
 )
 from fo_envs.registry import register_all
-from tests.envs.batched_checks import bits_equal, episodes_ended, run_equal, step_equal, vector_and_sync
+from tests.envs.batched_checks import (
+    bits_equal,
+    check_fallback,
+    episodes_ended,
+    run_equal,
+    step_equal,
+    vector_and_sync,
+)
 
 register_all()
 
@@ -192,17 +198,8 @@ def test_a_diverging_env_ends_alone():
 
 
 def test_keywords_it_does_not_cover_step_env_by_env():
-    assert batched_class(CableAnkleRehabEnv, CableAnkleRehabEnv().keywords) is CableAnkleRehabBatch
-    keywords = CableAnkleRehabEnv(action_delay=1).keywords  # the base's: no delay line in the batch
-    assert batched_class(CableAnkleRehabEnv, keywords) is None
-    assert CableAnkleRehabBatch.unsupported(keywords)
-    native, sync = _pair(2, action_delay=2, exercise=SHORT)
-    try:
-        assert native.unwrapped._batches[0].venv.batched is None
-        _run_equal(native, sync, 60, seed=0)
-    finally:
-        native.close()
-        sync.close()
+    check_fallback(ID, CableAnkleRehabBatch, [dict(action_delay=1)], 60,
+                   exercise=SHORT)
 
 
 def test_stacked_model_functions_are_the_models_row_by_row():

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
-from fo_envs.core.batched import batched_class
 from fo_envs.envs.cdpr.batched import CableFailureRecoveryBatch
 from fo_envs.envs.cdpr.env import CableFailureRecoveryEnv
 from fo_envs.registry import register_all
 from tests.core.test_vector import _assert_infos_equal
+from tests.envs.batched_checks import check_fallback
 
 register_all()
 
@@ -275,16 +275,5 @@ def test_a_diverging_env_ends_alone_and_draws_no_noise():
 
 
 def test_keywords_it_does_not_cover_step_env_by_env():
-    default = CableFailureRecoveryEnv().keywords
-    assert batched_class(CableFailureRecoveryEnv, default) is CableFailureRecoveryBatch
-    assert batched_class(CableFailureRecoveryEnv, CableFailureRecoveryEnv(task="benchmark").keywords)
-    keywords = CableFailureRecoveryEnv(action_delay=1).keywords
-    assert batched_class(CableFailureRecoveryEnv, keywords) is None
-    assert CableFailureRecoveryBatch.unsupported(keywords)
-    native, sync = _pair(2, action_delay=2, duration=0.01, break_time=0.004)
-    try:
-        assert native.unwrapped._batches[0].venv.batched is None
-        _run_equal(native, sync, 30, seed=0)
-    finally:
-        native.close()
-        sync.close()
+    check_fallback(ID, CableFailureRecoveryBatch, [dict(action_delay=1)], 30, infos=_no_clock,
+                   duration=0.01, break_time=0.004)

@@ -8,11 +8,9 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-from fo_envs.core.batched import batched_class
 from fo_envs.envs.hybrid_2r.batched import HybridForce2RBatch
-from fo_envs.envs.hybrid_2r.env import HybridForce2REnv
 from fo_envs.registry import register_all
-from tests.envs.batched_checks import episodes_ended, run_equal, step_equal, vector_and_sync
+from tests.envs.batched_checks import check_fallback, episodes_ended, run_equal, step_equal, vector_and_sync
 
 register_all()
 
@@ -162,18 +160,8 @@ def test_state_seen_between_steps_and_set_attr(case):
 
 
 def test_keywords_it_does_not_cover_step_env_by_env():
-    assert batched_class(HybridForce2REnv, HybridForce2REnv().keywords) is HybridForce2RBatch
-    assert batched_class(HybridForce2REnv, HybridForce2REnv(task="benchmark").keywords) is HybridForce2RBatch
-    keywords = HybridForce2REnv(action_delay=1).keywords
-    assert batched_class(HybridForce2REnv, keywords) is None
-    assert HybridForce2RBatch.unsupported(keywords)
-    native, sync = _pair(2, action_delay=2, **SHORT)
-    try:
-        assert native.unwrapped._batches[0].venv.batched is None
-        _run_equal(native, sync, 70, seed=0)
-    finally:
-        native.close()
-        sync.close()
+    check_fallback(ID, HybridForce2RBatch, [dict(action_delay=1)], 70,
+                   **SHORT)
 
 
 def test_a_bad_action_raises_the_single_envs_error():

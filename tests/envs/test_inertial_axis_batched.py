@@ -9,13 +9,12 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-from fo_envs.core.batched import batched_class
 from fo_envs.envs.inertial_axis.batched import InertialAxisBatch, physics_time
 from fo_envs.envs.inertial_axis.env import InertialAxisEnv
 from fo_envs.envs.inertial_axis.model import replicated_model
 from fo_envs.registry import register_all
 from tests.core.test_vector import _assert_infos_equal
-from tests.envs.batched_checks import episodes_ended, run_equal, vector_and_sync
+from tests.envs.batched_checks import check_fallback, episodes_ended, run_equal, step_equal, vector_and_sync
 
 register_all()
 
@@ -99,27 +98,15 @@ def test_state_seen_between_steps_and_set_attr():
         rng = np.random.default_rng(9)
         for k in range(120):  # through the episode's end, from the changed state
             act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
-            ra, rb = native.step(act), sync.step(act)
-            np.testing.assert_array_equal(ra[1], rb[1], err_msg=f"step {k}")
-            _assert_infos_equal(ra[4], rb[4], f"step {k}")
+            step_equal(native, sync, act, f"step {k}")
     finally:
         native.close()
         sync.close()
 
 
 def test_keywords_it_does_not_cover_step_env_by_env():
-    assert batched_class(InertialAxisEnv, InertialAxisEnv().keywords) is InertialAxisBatch
-    for kw in (dict(action_delay=1), dict(metrics_every_substep=True)):
-        keywords = InertialAxisEnv(**kw).keywords
-        assert batched_class(InertialAxisEnv, keywords) is None, kw
-        assert InertialAxisBatch.unsupported(keywords)
-    native, sync = _pair(2, action_delay=2, duration=0.05)
-    try:
-        assert native.unwrapped._batches[0].venv.batched is None
-        _run_equal(native, sync, 20, seed=0)
-    finally:
-        native.close()
-        sync.close()
+    check_fallback(ID, InertialAxisBatch, [dict(action_delay=1), dict(metrics_every_substep=True)], 20,
+                   duration=0.05)
 
 
 def test_replicated_model_steps_each_rotor_as_its_own_model():

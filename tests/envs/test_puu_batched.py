@@ -9,12 +9,11 @@ import pytest
 from gymnasium.vector import AutoresetMode
 from numpy.linalg import _umath_linalg
 
-from fo_envs.core.batched import batched_class
 from fo_envs.envs.puu.batched import PuuContactBatch, _dot, _matvec, reference_table
 from fo_envs.envs.puu.env import PuuContactEnv
 from fo_envs.registry import register_all
 from tests.core.test_vector import _assert_infos_equal
-from tests.envs.batched_checks import bits_equal, episodes_ended, run_equal, vector_and_sync
+from tests.envs.batched_checks import bits_equal, check_fallback, episodes_ended, run_equal, vector_and_sync
 
 register_all()
 
@@ -159,19 +158,8 @@ def test_state_seen_between_steps_and_set_attr():
 
 
 def test_keywords_it_does_not_cover_step_env_by_env():
-    assert batched_class(PuuContactEnv, PuuContactEnv().keywords) is PuuContactBatch
-    assert batched_class(PuuContactEnv, PuuContactEnv(task="benchmark").keywords) is PuuContactBatch
-    for kw in (dict(action_delay=1), dict(metrics_every_substep=True)):
-        keywords = PuuContactEnv(**kw).keywords
-        assert batched_class(PuuContactEnv, keywords) is None, kw
-        assert PuuContactBatch.unsupported(keywords)
-    native, sync = _pair(2, action_delay=2, duration=0.05)
-    try:
-        assert native.unwrapped._batches[0].venv.batched is None
-        _run_equal(native, sync, 25, seed=0)
-    finally:
-        native.close()
-        sync.close()
+    check_fallback(ID, PuuContactBatch, [dict(action_delay=1), dict(metrics_every_substep=True)], 25,
+                   duration=0.05)
 
 
 def test_stacked_linear_algebra_is_the_envs_per_env_call():

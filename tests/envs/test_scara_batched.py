@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
-from fo_envs.core.batched import batched_class
 from fo_envs.core.trajectories import GoReturnSetpoint
 from fo_envs.core.vector import ControlledVectorEnv
 from fo_envs.envs.scara.batched import ScaraTrackingBatch
@@ -19,7 +18,14 @@ from fo_envs.envs.scara.env import ScaraTrackingEnv
 from fo_envs.envs.scara.studies import StudyScara
 from fo_envs.registry import register_all
 from tests.core.test_vector import _assert_infos_equal
-from tests.envs.batched_checks import bits_equal, episodes_ended, run_equal, step_equal, vector_and_sync
+from tests.envs.batched_checks import (
+    bits_equal,
+    check_fallback,
+    episodes_ended,
+    run_equal,
+    step_equal,
+    vector_and_sync,
+)
 
 register_all()
 
@@ -213,19 +219,8 @@ def test_subclasses_of_the_env(env_class, kw, mode):
 
 
 def test_keywords_it_does_not_cover_step_env_by_env():
-    assert batched_class(ScaraTrackingEnv, ScaraTrackingEnv().keywords) is ScaraTrackingBatch
-    assert batched_class(ScaraTrackingEnv, ScaraTrackingEnv(task="benchmark").keywords) is ScaraTrackingBatch
-    for kw in (dict(action_delay=1), dict(metrics_every_substep=True)):
-        keywords = ScaraTrackingEnv(**kw).keywords
-        assert batched_class(ScaraTrackingEnv, keywords) is None, kw
-        assert ScaraTrackingBatch.unsupported(keywords)
-    native, sync = _pair(2, action_delay=2, t_mov=0.02, t_stop=0.02)
-    try:
-        assert native.unwrapped._batches[0].venv.batched is None
-        _run_equal(native, sync, 100, seed=0)
-    finally:
-        native.close()
-        sync.close()
+    check_fallback(ID, ScaraTrackingBatch, [dict(action_delay=1), dict(metrics_every_substep=True)], 100,
+                   t_mov=0.02, t_stop=0.02)
 
 
 # ---- the numpy facts the batch's bits rest on --------------------------------------------------

@@ -8,14 +8,13 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-from fo_envs.core.batched import batched_class
 from fo_envs.envs.vacuum.batched import VacuumGripperGraspBatch
 from fo_envs.envs.vacuum.env import VacuumGripperGraspEnv
 from fo_envs.envs.vacuum.mvf import equilibrium_rhs
 from fo_envs.envs.vacuum.trajectory import planar_state_loads
 from fo_envs.registry import register_all
 from tests.core.test_vector import _assert_infos_equal
-from tests.envs.batched_checks import episodes_ended, run_equal, vector_and_sync
+from tests.envs.batched_checks import check_fallback, episodes_ended, run_equal, vector_and_sync
 
 register_all()
 
@@ -203,15 +202,5 @@ def test_mvf_data_on_arrays_is_the_envs_own():
 
 
 def test_keywords_it_does_not_cover_step_env_by_env():
-    assert batched_class(VacuumGripperGraspEnv, VacuumGripperGraspEnv().keywords) is VacuumGripperGraspBatch
-    for kw in (dict(action_delay=1), dict(case="prism")):
-        keywords = VacuumGripperGraspEnv(**kw).keywords
-        assert batched_class(VacuumGripperGraspEnv, keywords) is None, kw
-        assert VacuumGripperGraspBatch.unsupported(keywords)
-    native, sync = _pair(2, action_delay=2, duration=0.6)
-    try:
-        assert native.unwrapped._batches[0].venv.batched is None
-        _run_equal(native, sync, 20, seed=0)
-    finally:
-        native.close()
-        sync.close()
+    check_fallback(ID, VacuumGripperGraspBatch, [dict(action_delay=1), dict(case="prism")], 20,
+                   duration=0.6)

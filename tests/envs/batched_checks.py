@@ -79,3 +79,8 @@ def check_fallback(env_id: str, batch_class: type, uncovered: list[dict], n_step
     finally:
         native.close()
         sync.close()
+
+
+def run_equal_ends(native, sync, n_steps: int, seed: int, scale: float = 1.5) -> int:
+    """``run_equal`` with actions in [-scale, scale); how many episodes ended."""
+    return episodes_ended(run_equal(native, sync, n_steps, seed, -scale, scale))

@@ -4,6 +4,8 @@ step (observations, rewards, flags, the whole infos, the state an env shows afte
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
@@ -21,8 +23,7 @@ from fo_envs.registry import register_all
 from tests.envs.batched_checks import (
     bits_equal,
     check_fallback,
-    episodes_ended,
-    run_equal,
+    run_equal_ends,
     step_equal,
     vector_and_sync,
 )
@@ -44,12 +45,10 @@ CASES = {
 }
 
 
-def _pair(n, autoreset=AutoresetMode.NEXT_STEP, **kw):  # (the env has a keyword ``mode``)
-    return vector_and_sync(ID, n, autoreset, **kw)
+_pair = partial(vector_and_sync, ID)  # (n, autoreset mode, **keywords)
 
 
-def _run_equal(native, sync, n_steps, seed, scale=1.5):
-    return episodes_ended(run_equal(native, sync, n_steps, seed, -scale, scale))
+_run_equal = run_equal_ends
 
 
 @pytest.mark.parametrize("case", list(CASES))

@@ -4,13 +4,20 @@ step (observations, rewards, flags, the whole infos, the state an env shows afte
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
 from fo_envs.envs.hybrid_2r.batched import HybridForce2RBatch
 from fo_envs.registry import register_all
-from tests.envs.batched_checks import check_fallback, episodes_ended, run_equal, step_equal, vector_and_sync
+from tests.envs.batched_checks import (
+    check_fallback,
+    run_equal_ends,
+    step_equal,
+    vector_and_sync,
+)
 
 register_all()
 
@@ -28,12 +35,10 @@ CASES = {
 }
 
 
-def _pair(n, mode=AutoresetMode.NEXT_STEP, **kw):
-    return vector_and_sync(ID, n, mode, **kw)
+_pair = partial(vector_and_sync, ID)  # (n, autoreset mode, **keywords)
 
 
-def _run_equal(native, sync, n_steps, seed, scale=1.5):
-    return episodes_ended(run_equal(native, sync, n_steps, seed, -scale, scale))
+_run_equal = run_equal_ends
 
 
 @pytest.mark.parametrize("case", list(CASES))

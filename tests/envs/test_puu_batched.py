@@ -4,6 +4,8 @@ and every env of the batch is the single env of its seed, bit for bit, in every 
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
@@ -13,7 +15,12 @@ from fo_envs.envs.puu.batched import PuuContactBatch, _dot, _matvec, reference_t
 from fo_envs.envs.puu.env import PuuContactEnv
 from fo_envs.registry import register_all
 from tests.core.test_vector import _assert_infos_equal
-from tests.envs.batched_checks import bits_equal, check_fallback, episodes_ended, run_equal, vector_and_sync
+from tests.envs.batched_checks import (
+    bits_equal,
+    check_fallback,
+    run_equal_ends,
+    vector_and_sync,
+)
 
 register_all()
 
@@ -30,12 +37,10 @@ CASES = {
 }
 
 
-def _pair(n, mode=AutoresetMode.NEXT_STEP, **kw):
-    return vector_and_sync(ID, n, mode, **kw)
+_pair = partial(vector_and_sync, ID)  # (n, autoreset mode, **keywords)
 
 
-def _run_equal(native, sync, n_steps, seed, scale=1.5):
-    return episodes_ended(run_equal(native, sync, n_steps, seed, -scale, scale))
+_run_equal = run_equal_ends
 
 
 @pytest.mark.parametrize("case", list(CASES))

@@ -6,6 +6,7 @@ facts the batch relies on for that."""
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 import pytest
@@ -49,8 +50,7 @@ CASES = {
 }
 
 
-def _pair(n, mode=AutoresetMode.NEXT_STEP, **kw):
-    return vector_and_sync(ID, n, mode, **kw)
+_pair = partial(vector_and_sync, ID)  # (n, autoreset mode, **keywords)
 
 
 def _run_equal(native, sync, n_steps, seed, scale=1.5):

@@ -4,6 +4,8 @@ field of every step (observations, rewards, flags, the whole infos, the state an
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
@@ -29,8 +31,7 @@ CASES = {
 }
 
 
-def _pair(n, mode=AutoresetMode.NEXT_STEP, **kw):
-    return vector_and_sync(ID, n, mode, **kw)
+_pair = partial(vector_and_sync, ID)  # (n, autoreset mode, **keywords)
 
 
 def _run_equal(native, sync, n_steps, seed, scale=1.5):

@@ -97,48 +97,16 @@ def test_batch_equals_single_envs(case, mode):
         sync.close()
 
 
-@pytest.mark.parametrize("case", ["paper", "direct, apd", "noise, measured apd, clip, pushing damper"])
-def test_the_cable_law_on_arrays_of_n_is_the_same(case, monkeypatch):
-    """Batches of ``vector_law_from`` (32) envs and more take the cable law on arrays of N
-    (``_cable_law``): the same bits."""
-    monkeypatch.setattr(CableFailureRecoveryBatch, "vector_law_from", 1)
-    calls = []
-    advance = CableFailureRecoveryBatch._advance_vector
-    monkeypatch.setattr(CableFailureRecoveryBatch, "_advance_vector",
-                        lambda self, torque: calls.append(1) or advance(self, torque))
-    kw, (low, high) = CASES[case]
-    native, sync = _pair(3, **kw)
-    try:
-        assert _run_equal(native, sync, 90, seed=5, low=low, high=high) >= 3
-        assert len(calls) > 60
-    finally:
-        native.close()
-        sync.close()
-
-
-def test_cable_law_apd_and_nmpc_products_equal_the_single_envs():
-    """The array forms whose bits are not evident: the cable law on (N, 4) arrays against
-    ``CableRobot._forces_scalar`` (slack cables, pushing dampers, a broken cable), the APD's stacked
-    products of each env's A^T and pinv against ``AugmentedPD.command`` (gemv on the env's arrays), and
-    the NMPC's stacked QP against ``EmergencyNmpc.command`` (gemm and gemv on the env's arrays)."""
+def test_apd_and_nmpc_products_equal_the_single_envs():
+    """The array forms whose bits are not evident: the APD's stacked products of each env's A^T and
+    pinv against ``AugmentedPD.command`` (gemv on the env's arrays), and the NMPC's stacked QP against
+    ``EmergencyNmpc.command`` (gemm and gemv on the env's arrays)."""
     envs = [CableFailureRecoveryEnv(duration=0.01, start=(x, 0.6)) for x in (-0.35, 0.0, 0.2, 0.3)]
     for i, env in enumerate(envs):
         env.reset(seed=i)
     envs[2].robot.break_cable(1)
     batch = CableFailureRecoveryBatch(envs)
     rng = np.random.default_rng(0)
-    for may_push in (False, True):
-        batch.may_push = may_push
-        for _ in range(200):
-            q = np.array([e.mj_data.qpos for e in envs]) + rng.normal(0.0, [1e-3] * 2 + [0.02] * 4, (4, 6))
-            v = rng.normal(0.0, [0.5] * 2 + [40.0] * 4, (4, 6))
-            f, gen = batch._cable_law(q, v)
-            for i, env in enumerate(envs):
-                env.robot._may_push = may_push
-                x, y, *theta = q[i].tolist()
-                vx, vy, *thetad = v[i].tolist()
-                ref_f, ref_gen = env.robot._forces_scalar(x, y, vx, vy, theta, thetad)
-                assert f[i].tolist() == ref_f and gen[i].tolist() == ref_gen
     zero = np.zeros(4)
     apd = np.ones(4, dtype=bool)
     feasible = 0

@@ -6,11 +6,11 @@ comments name the hook). What stays per env:
 * MuJoCo: each env keeps its model and data (the drums' dry friction is a constraint, and a crash a
   contact: one combined model would not step each env bit for bit). The physics is
   ``_advance_physics``'s: the cable law at every physics step, then ``mj_step`` of the env's own model.
-  The law runs on arrays of N (``_cable_law``) in batches of ``vector_law_from`` envs or more; in
-  smaller ones (the vector env's usual batches: N envs over 2 cores) each env's law in plain floats
-  (``_forces_scalar`` written out, ``_advance_scalar``) is the faster: NumPy's ~45 calls per physics
-  step cost ~1 us each whatever N, more than 8 envs' plain-float laws (~3 us each).
-  Both give the bits of ``CableRobot.advance`` (tests/envs/test_cdpr_batched.py).
+  The law is each env's own, in plain floats (``CableRobot._forces_scalar``, called by
+  ``_advance_scalar``): NumPy's ~45 calls per physics step for a law on arrays of N cost ~1 us each
+  whatever N, more than 8 envs' plain-float laws (~3 us each; measured per env step, 150 against
+  185 us at 8 envs, even at 16-24 envs, NumPy's ahead only from ~32).
+  It gives the bits of ``CableRobot.advance`` (tests/envs/test_cdpr_batched.py).
 * The robot's dead-time queue, broken cables and crash flag, ``crash_time``, the episode log, the
   NMPC's memory and its solve times are kept on the env objects, as the env keeps them; a cable's
   break is the env's own calls. The paper's NMPC (n_p = 1, DAQP) builds its QP on arrays (``_nmpc``,
@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import math
 import time
-from math import sqrt
 
 import daqp
 import mujoco
@@ -43,10 +42,6 @@ from fo_envs.core.controlled_env import MJ_MAXVAL
 
 class CableFailureRecoveryBatch(BatchedScenario):
     """N ``CableFailureRecoveryEnv`` stepped together, bit for bit as each alone."""
-
-    #: the cable law on arrays of N from this many envs on (below: each env's plain-float law, faster:
-    #: measured per env step, 150 against 185 us at 8 envs, even at 16-24, NumPy's ahead from ~32)
-    vector_law_from = 32
 
     def __init__(self, envs):
         e0 = envs[0]
@@ -64,7 +59,6 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.noise = [e.sensor_noise_std for e in envs]
         self.noisy = [i for i, std in enumerate(self.noise) if std > 0]
         self.nominal_start = np.stack([e.nominal_start for e in envs])
-        self.vector_law = n >= self.vector_law_from
         # per env, set at its reset (read again in _gather)
         self.t_break_eps = np.zeros(n)  # t_break - 1e-12, the break test's threshold
         self.break_at = np.zeros(n)  # the same, inf once broken
@@ -96,10 +90,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.grid_size = np.array([ws.xs.size, ws.ys.size])
         self.inside = np.zeros((2, n, ws.ys.size, ws.xs.size), dtype=bool)  # [pre, post]
         # the cable law's constants (CableRobot._pack) per env, for the array form
-        self.b = np.zeros((n, 2, 4))  # the anchors b_i: x, y
-        self.l0, self.ld, self.alive = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4), dtype=bool)
         self.alive_f = np.zeros((n, 4))  # CableRobot._alive: 1.0 for an intact cable
-        self.kc, self.damping, self.may_push = e0.robot._kc, e0.robot._damping, e0.robot._may_push
         self.n_max = int(max(e.n_steps for e in envs))
         self.rec_v = np.zeros((n, self.n_max, 2))
         self.rec_u = np.zeros((n, self.n_max, 4))
@@ -109,7 +100,6 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.outside_dt = -self.outside_penalty * e0.control_dt  # -outside_penalty * dt
         self.slack_den = np.zeros(n, dtype=np.int64)  # n_substeps * the number of intact cables
         self.per_cable = np.zeros((3, n, 4))  # the reward's sums over the cables (_batch_reward_terms)
-        self.gen = np.zeros((n, 6))  # the cable law's generalized forces, per physics step
         super().__init__(envs)
 
     # ---- state ------------------------------------------------------------------------
@@ -150,8 +140,6 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.any_broke = bool(self.broke.any())
         self.break_at[i] = np.inf if rob.any_broken else self.t_break_eps[i]  # the break test's threshold
         self.slack_den[i] = self.sub * sum(not b for b in rob.broken.tolist())
-        for c, (bx, by, l0, ld, alive) in enumerate(rob._cables):
-            self.b[i, :, c], self.l0[i, c], self.ld[i, c], self.alive[i, c] = (bx, by), l0, ld, alive
         self.alive_f[i] = rob._alive
 
     def _scatter(self, i):
@@ -181,7 +169,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self._batch_record(act, None)
         torque = act * self.r_d  # u * r_drum
         before = [e._warning_number.tolist() for e in self.envs]
-        (self._advance_vector if self.vector_law else self._advance_scalar)(torque)
+        self._advance_scalar(torque)
         t1 = self.step_count * self.control_dt + self.control_dt  # t0 + control_dt
         q, v = self.qpos, self.qvel
         for i, env in enumerate(self.envs):
@@ -214,9 +202,9 @@ class CableFailureRecoveryBatch(BatchedScenario):
 
     def _advance_scalar(self, torque):
         """``CableRobot.advance`` of every env in the env's own plain floats: its dead-time queue, then
-        at each physics step ``_forces_scalar``'s law (the same operations in the same order, written
-        out here), ``qfrc_applied``, ``ctrl`` and the env's ``mj_step``. The peak forces and slack
-        counts over the steps are then taken on an array of the forces (``_peak_and_slack``)."""
+        at each physics step the robot's own law (``_forces_scalar``), ``qfrc_applied``, ``ctrl`` and
+        the env's ``mj_step``. The peak forces and slack counts over the steps are then taken on an
+        array of the forces (``_peak_and_slack``)."""
         n_sub = self.sub
         step = mujoco.mj_step
         history = []  # the forces of each env at each physics step, flat (one list converts faster)
@@ -227,31 +215,12 @@ class CableFailureRecoveryBatch(BatchedScenario):
             rob._queue = queue[n_sub:]
             qpos, qvel = env._state_views  # the views bound once (ControlledEnv._bind_data_views)
             qfrc, ctrl, m, d = env._input_views[1], env._ctrl, env.mj_model, env.mj_data
-            r_d, damping, kc, may_push = rob._r_d, rob._damping, rob._kc, rob._may_push
-            cables = rob._cables
+            law = rob._forces_scalar
             crashed = rob.crashed
             for k in range(n_sub):
                 x, y, *theta = qpos.tolist()
                 vx, vy, *thetad = qvel.tolist()
-                fx = fy = 0.0
-                f = []
-                gen = [0.0, 0.0]
-                for (bx, by, l0, ld, alive), th, thd in zip(cables, theta, thetad, strict=True):
-                    lx, ly = bx - x, by - y
-                    length = sqrt(lx * lx + ly * ly)
-                    ux, uy = lx / length, ly / length
-                    l_tot = th * r_d + l0  # eq. 7
-                    dl = length + ld - l_tot  # eq. 9
-                    fc = 0.0
-                    if dl > 0.0 and alive:
-                        fc = kc / l_tot * dl + damping * (-(ux * vx + uy * vy) - thd * r_d)  # eqs. 6, 8, 10
-                        if fc < 0.0 and not may_push:  # the damper may not push (eq. 6)
-                            fc = 0.0
-                    fx += fc * ux
-                    fy += fc * uy
-                    f.append(fc)
-                    gen.append(fc * r_d)
-                gen[0], gen[1] = fx, fy
+                f, gen = law(x, y, vx, vy, theta, thetad)
                 qfrc[:] = gen
                 ctrl[:] = queue[k]  # every step: MuJoCo zeroes ctrl when it resets a bad state
                 step(m, d)
@@ -271,62 +240,6 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.peak = np.where(f > 0.0, f, 0.0).max(axis=1)
         self.slack = (f <= 0.0).sum(axis=1) * self.alive_f  # np.array(slack) * self._alive
         self.forces = f[:, -1].copy()
-
-    def _advance_vector(self, torque):
-        """``CableRobot.advance`` of every env, the cable law (``_cable_law``) on arrays of N."""
-        n_sub = self.sub
-        robots = [e.robot for e in self.envs]
-        rows = torque.tolist()
-        queues = [r._queue + [t] * n_sub for r, t in zip(robots, rows, strict=True)]
-        for r, qu in zip(robots, queues, strict=True):
-            r._queue = qu[n_sub:]
-        history = []
-        crashed = [r.crashed for r in robots]
-        q, v = self.qpos, self.qvel
-        step = mujoco.mj_step
-        # the views each env bound once (ControlledEnv._bind_data_views): qpos, qvel, qfrc_applied, ctrl
-        views = [(e._state_views[0], e._state_views[1], e._input_views[1], e._ctrl, e.mj_model, e.mj_data)
-                 for e in self.envs]
-        with np.errstate(all="ignore"):  # the law of a slack cable is computed and then discarded
-            for k in range(n_sub):
-                for i, (qp, qv, *_) in enumerate(views):
-                    q[i], v[i] = qp, qv
-                f, gen = self._cable_law(q, v)
-                for i, (_, _, qfrc, ctrl, m, d) in enumerate(views):
-                    qfrc[:] = gen[i]
-                    ctrl[:] = queues[i][k]  # every step: MuJoCo zeroes ctrl when it resets a bad state
-                    step(m, d)
-                    if d.ncon > 0:
-                        crashed[i] = True
-                history.append(f)
-        for r, c in zip(robots, crashed, strict=True):
-            r.crashed = c
-        self._peak_and_slack(np.stack(history, axis=1))
-        self.inputs = np.concatenate([np.array([qu[n_sub - 1] for qu in queues]), gen], axis=1)
-
-    def _cable_law(self, q, v):
-        """``CableRobot._forces_scalar`` on arrays of N: (forces (N, 4), generalized forces (N, 6)),
-        the same operations in the same order, x and y as the rows of (N, 2, 4) arrays; F_x and F_y
-        summed cable by cable from 0 (``fx += f * ux``)."""
-        lv = self.b - q[:, 0:2, None]  # lx, ly = bx - x, by - y
-        sq = lv * lv
-        length = np.sqrt(sq[:, 0] + sq[:, 1])
-        u = lv / length[:, None]  # ux, uy
-        uv = u * v[:, 0:2, None]
-        l_tot = q[:, 2:6] * self.r_d + self.l0  # eq. 7
-        dl = length + self.ld - l_tot  # eq. 9
-        f = self.kc / l_tot * dl + self.damping * (-(uv[:, 0] + uv[:, 1]) - v[:, 2:6] * self.r_d)
-        if not self.may_push:  # the damper may not push (eq. 6)
-            f = np.where(f < 0.0, 0.0, f)
-        f = np.where((dl > 0.0) & self.alive if self.any_broke else dl > 0.0, f, 0.0)
-        fu = f[:, None, :] * u
-        s = 0.0 + fu[:, :, 0]
-        for c in (1, 2, 3):
-            s = s + fu[:, :, c]
-        gen = self.gen
-        gen[:, 0:2] = s
-        np.multiply(f, self.r_d, out=gen[:, 2:6])
-        return f, gen
 
     def _batch_classical_command(self):  # _scenario_classical_command
         n = self.n

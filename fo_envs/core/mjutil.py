@@ -19,3 +19,10 @@ def site_jacobian_xyz_yaw(model: mujoco.MjModel, data: mujoco.MjData, site: int)
     jr = np.zeros((3, model.nv))
     mujoco.mj_jacSite(model, data, jp, jr, site)
     return np.vstack([jp, jr[2:3]])
+
+
+def physics_clock(n: int, dt: float) -> np.ndarray:
+    """MuJoCo's ``data.time`` after 0, 1, ..., n steps of ``dt`` from 0: it adds ``dt`` at each step,
+    so entry j is the sequential sum of j steps (``np.add.accumulate``), not ``j * dt``. A batched env
+    whose envs share one model sets each env's own clock from it."""
+    return np.concatenate([[0.0], np.add.accumulate(np.full(int(n), float(dt)))])

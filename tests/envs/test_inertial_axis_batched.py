@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-from fo_envs.envs.inertial_axis.batched import InertialAxisBatch, physics_time
+from fo_envs.core.mjutil import physics_clock
+from fo_envs.envs.inertial_axis.batched import InertialAxisBatch
 from fo_envs.envs.inertial_axis.env import InertialAxisEnv
 from fo_envs.envs.inertial_axis.model import replicated_model
 from fo_envs.registry import register_all
@@ -128,4 +129,4 @@ def test_replicated_model_steps_each_rotor_as_its_own_model():
         mujoco.mj_step(single, one, nstep=10)
         mujoco.mj_step(many, all_, nstep=10)
     assert one.qpos[0] == all_.qpos[2] and one.qvel[0] == all_.qvel[2]
-    assert one.time == physics_time(3000, single.opt.timestep)
+    assert one.time == physics_clock(3000, single.opt.timestep)[3000]

@@ -6,12 +6,12 @@ from __future__ import annotations
 
 from functools import partial
 
+import mujoco
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
 from fo_envs.controllers.position_schemes import _solve1
-from fo_envs.envs.inertial_axis.batched import physics_time
 from fo_envs.envs.rrpr import batched as rrpr_batched
 from fo_envs.envs.rrpr.batched import ScaraIsoPathBatch, _gemv_by_columns
 from fo_envs.envs.rrpr.env import ScaraIsoPathEnv
@@ -227,4 +227,7 @@ def test_the_array_forms_are_the_single_calls():
     for e in envs:
         e.reset(seed=0)
     clock = ScaraIsoPathBatch(envs).clock  # MuJoCo's time after j steps
-    assert all(clock[j] == physics_time(j, 0.0007) for j in (0, 1, 2, 3, 77, 1000, len(clock) - 1))
+    data = mujoco.MjData(envs[0].mj_model)
+    for j in range(min(len(clock), 1001)):
+        assert clock[j] == data.time, j
+        mujoco.mj_step(envs[0].mj_model, data)

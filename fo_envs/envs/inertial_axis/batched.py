@@ -14,16 +14,9 @@ import numpy as np
 
 from fo_envs.core.batched import BatchedScenario
 from fo_envs.core.floats import square_as_pow
+from fo_envs.core.mjutil import physics_clock
 from fo_envs.envs.inertial_axis.env import OVERSHOOT_LIMIT
 from fo_envs.envs.inertial_axis.model import replicated_model
-
-
-def physics_time(steps: int, dt: float) -> float:
-    """MuJoCo's clock after ``steps`` steps of ``dt`` from 0 (it adds dt at each step)."""
-    t = 0.0
-    for _ in range(steps):
-        t += dt
-    return t
 
 
 class InertialAxisBatch(BatchedScenario):
@@ -49,7 +42,9 @@ class InertialAxisBatch(BatchedScenario):
         self.hist = np.zeros((len(self.w), n))  # row j: e at sample k - j
         self.e_prev, self.d, self.half, self.unsat = (np.zeros(n) for _ in range(4))
         self.measured, self.theta_r = np.zeros(n), np.zeros(n)
-        self.rec_e = np.zeros((n, int(max(e.n_steps for e in envs))))
+        steps = int(max(e.n_steps for e in envs))
+        self.clock = physics_clock(steps * self.sub, e0.physics_dt)
+        self.rec_e = np.zeros((n, steps))
         self.rec_u = np.zeros_like(self.rec_e)
         self.info_columns = {"xi": col("xi"), "gamma": col("gamma"), "gain_set": col("gain_set")}
         super().__init__(envs)
@@ -76,7 +71,7 @@ class InertialAxisBatch(BatchedScenario):
         env = self.envs[i]
         d = env.mj_data
         d.qpos[0], d.qvel[0], d.ctrl[0] = self.data.qpos[i], self.data.qvel[i], self.data.ctrl[i]
-        d.time = physics_time(int(self.step_count[i]) * self.sub, env.physics_dt)
+        d.time = self.clock[int(self.step_count[i]) * self.sub]  # MuJoCo's clock of the env's own data
         mujoco.mj_forward(env.mj_model, d)
         c = env.controller
         c._half._hist[:, 0] = self.hist[:, i]

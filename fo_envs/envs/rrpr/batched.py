@@ -39,6 +39,7 @@ import numpy as np
 from fo_envs.controllers.position_schemes import _solve, _solve1
 from fo_envs.core.batched import BatchedScenario
 from fo_envs.core.controlled_env import MJ_MAXVAL
+from fo_envs.core.mjutil import physics_clock
 from fo_envs.envs.rrpr.env import _E_SCALE, RrprSample
 from fo_envs.envs.rrpr.model import Q3_RANGE, XML_PATH
 
@@ -168,9 +169,9 @@ class ScaraIsoPathBatch(BatchedScenario):
         self.m_quill = self.model.body_mass[3::4] + self.model.body_mass[4::4]  # links 3 and 4 of each arm
         self.gravity = float(np.abs(self.model.opt.gravity).sum())
         self.fresh = np.ones(n, dtype=bool)  # env i's own data holds its state
-        # MuJoCo's clock after j physics steps from 0, clock[j] (it adds physics_dt at each step; the
-        # accumulation is sequential): an arm's own data time, set when it is stepped alone again
-        self.clock = np.concatenate([[0.0], np.add.accumulate(np.full(steps * self.sub, e0.physics_dt))])
+        # MuJoCo's clock after j physics steps from 0: an arm's own data time, set when it is stepped
+        # alone again
+        self.clock = physics_clock(steps * self.sub, e0.physics_dt)
         self.last_start = None  # the combined data at the start of the last substep
         # the arrays of the state (gathered per env)
         self.qt, self.qv, self.site = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 3))

@@ -77,6 +77,13 @@ class BatchedScenario:
             return "metrics_every_substep"
         return None
 
+    @classmethod
+    def fits(cls, envs: Sequence[ControlledEnv]) -> str | None:
+        """Why these envs, as they are now, step env by env (None: the batch can step them). Asked
+        whenever a batch is to be built (after a reset or anything that could change an env), e.g.
+        for what a user set on an env's own MuJoCo data that a shared model would not see."""
+        return None
+
     def __init__(self, envs: Sequence[ControlledEnv]):
         self.envs = list(envs)
         self.n = n = len(self.envs)

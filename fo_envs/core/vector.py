@@ -85,9 +85,10 @@ class _Batch(SyncVectorEnv):
 
     def step(self, actions):
         if self.batched is not None and not self._autoreset_envs.any():
-            if self._stepper is None:
+            if self._stepper is None and self.batched.fits(self.envs) is None:
                 self._stepper = self.batched(self.envs)
-            return self._batched_step(actions)
+            if self._stepper is not None:
+                return self._batched_step(actions)
         self._fresh()
         return self._step_each(actions)
 

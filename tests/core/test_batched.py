@@ -92,3 +92,35 @@ def test_a_subclass_with_a_step_hook_of_its_own_steps_env_by_env():
 
     assert batched_class(OwnReward, OwnReward().keywords) is None
     assert batched_class(SameSteps, SameSteps().keywords) is not None
+
+
+def _no_clock(infos: dict) -> dict:
+    """The infos without wall-clock solve times (the cable robot's NMPC)."""
+    return {k: _no_clock(v) if isinstance(v, dict) else v for k, v in infos.items()
+            if not k.lstrip("_").startswith("solve_time")}
+
+
+@pytest.mark.parametrize("env_id", list(ENVS))
+def test_an_env_that_diverges_draws_no_noise(env_id):
+    """An env whose physics goes wrong ends its episode without its controller running, so without a
+    noise draw (the single env's step stops there): its next, unseeded episode then draws the same
+    noise as the single env's. The divergence here is an absurd force a user applies to a body on both
+    sides (a batch whose envs share one model steps such envs alone: ``fits``)."""
+    from tests.envs.batched_checks import step_equal, vector_and_sync
+
+    native, sync = vector_and_sync(env_id, 3, sensor_noise_std=1e-4)
+    try:
+        native.reset(seed=2)
+        sync.reset(seed=2)
+        zero = np.zeros(native.action_space.shape, np.float32)
+        for k in range(3):
+            step_equal(native, sync, zero, f"step {k}", _no_clock)
+        for venv in (native, sync):
+            venv.get_attr("mj_data")[1].xfrc_applied[1, 0] = 1e11  # beyond MuJoCo's bound: diverges
+        result = step_equal(native, sync, zero, "diverging step", _no_clock)
+        assert result[2][1] and result[4]["diverged"][1] and not result[4]["diverged"][[0, 2]].any()
+        for k in range(12):  # env 1's next episode (unseeded: its generator goes on) and the others
+            step_equal(native, sync, zero, f"after {k}", _no_clock)
+    finally:
+        native.close()
+        sync.close()

@@ -247,7 +247,6 @@ class CableAnkleRehabBatch(BatchedScenario):
         self.p_moment, self.extra = np.zeros((n, 3)), np.zeros((n, 3))
         self.p_gain, self.p_imax, self.p_amp, self.p_hz, self.p_st, self.p_sd, self.p_sm = (
             np.zeros(n) for _ in range(7))
-        self._bad: set[int] = set()
         super().__init__(envs)
 
     # ---- state ------------------------------------------------------------------------
@@ -431,29 +430,27 @@ class CableAnkleRehabBatch(BatchedScenario):
             np.array(t)[:, None], q, q_ref, tensions, ideal_t, np.sqrt(_dot(f_r, f_r))[:, None],
             ideal_load[:, None], np.array([v[2] for v in self.views]), self._pose_lengths(rows, q_ref), m_pat,
             act], axis=1)
-        problems = self._step_own_models(act)
-        self._bad = set(problems)
-        return problems
+        return self._step_own_models(act)
 
     def _batch_classical_command(self):
         """``_scenario_classical_command``: ``_measure``, ``_safety_sample``, the reference (the
         exercise, or the admittance in cooperative mode), the plan and the PID of eq. (8). The envs
         whose physics went wrong (already finished) are left out of every per-env call."""
         n = self.n
-        rows = [i for i in range(n) if i not in self._bad]
+        rows = [i for i in range(n) if i not in self.failed]
         t = self._times(self.step_count)
         dt = self.control_dt
         xmat = np.array([v[0] for v in self.views]).reshape(n, 3, 3)
         qvel = np.array([v[1] for v in self.views])
-        if self._bad:  # harmless numbers for the rows whose results are not used
-            bad = list(self._bad)
+        if self.failed:  # harmless numbers for the rows whose results are not used
+            bad = list(self.failed)
             xmat[bad], qvel[bad] = np.eye(3), 0.0
         # _measure
         q = angles_from_rotations(xmat)
         omega = _mv(xmat, qvel)
         lengths = np.array([v[2] for v in self.views])
         for i in self.noise_rows:
-            if i not in self._bad:
+            if i not in self.failed:
                 env = self.envs[i]
                 lengths[i] = lengths[i] + env.np_random.normal(0.0, env.sensor_noise_std, 4)
         tensions = -np.array([v[3] for v in self.views])
@@ -463,9 +460,9 @@ class CableAnkleRehabBatch(BatchedScenario):
         m_a = _mv(qt, tensions) - m_model
         f_r = _mv(pt, tensions) - f_w
         e_bad = e
-        if self._bad:
+        if self.failed:
             e_bad = e.copy()
-            e_bad[list(self._bad)] = np.eye(3)
+            e_bad[list(self.failed)] = np.eye(3)
         self.m_angles, self.m_lengths, self.m_tensions = q, lengths, tensions
         self.m_rates = _solve(e_bad, omega)
         self.m_load = np.sqrt(_dot(f_r, f_r))

@@ -22,6 +22,14 @@ from fo_envs.envs.inertial_axis.model import replicated_model
 class InertialAxisBatch(BatchedScenario):
     """N ``InertialAxisEnv`` stepped together, bit for bit as each alone."""
 
+    @classmethod
+    def fits(cls, envs):
+        """The rotors share one model: forces a user applied on an env's own data (which the env never
+        does itself, and a reset clears) would not reach it, so such envs step alone."""
+        if any(e.mj_data.qfrc_applied.any() or e.mj_data.xfrc_applied.any() for e in envs):
+            return "applied forces on an env's own MuJoCo data"
+        return None
+
     def __init__(self, envs):
         e0 = envs[0]
         n = len(envs)

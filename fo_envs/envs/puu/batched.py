@@ -157,7 +157,6 @@ class PuuContactBatch(BatchedScenario):
         #: one entry per batch step: (t, error, effort net of tau_g, platform, contact force), (N,)/(N, 3)
         self.log: list[tuple] = []
         self.synced = np.zeros(n, dtype=np.int64)  # env i's metrics hold the log's entries before this
-        self._problems: dict[int, str] = {}
         super().__init__(envs)
 
     # ---- state ------------------------------------------------------------------------
@@ -226,21 +225,20 @@ class PuuContactBatch(BatchedScenario):
                     cause = self.envs[i]._state_problem()
                     if cause is not None:
                         problems[i] = cause
-        self._problems = problems
         return problems
 
     def _batch_classical_command(self):
         """``_scenario_classical_command`` of every env, then ``CartesianImpedanceController.command``."""
         q_all, v_all = self._q_all, self._v_all
-        if self._problems:  # their steps end diverged (their state comes back from the env): benign rows
-            bad = list(self._problems)
+        if self.failed:  # their steps end diverged (their state comes back from the env): benign rows
+            bad = list(self.failed)
             q_all, v_all = q_all.copy(), v_all.copy()
             q_all[bad], v_all[bad] = 0.0, 0.0
         q = q_all[:, self.qadr] + self.q_home  # slider_positions
         qdot = v_all[:, self.vadr]  # slider_velocities
         if self.noisy:  # the encoders' reading, from each env's generator
             for i, env in enumerate(self.envs):
-                if env.sensor_noise_std > 0:
+                if env.sensor_noise_std > 0 and i not in self.failed:  # the single env draws none then
                     q[i] = q[i] + env.np_random.normal(0.0, env.sensor_noise_std, 3)
         x = self._forward_kinematics(q)
         # jacobian(x): _s(x) (h2 = (x[:2] - c)^2 summed), then (x[:2] - c) / s, the third column 1
@@ -289,7 +287,7 @@ class PuuContactBatch(BatchedScenario):
         """The env's own kinematics on each row: raise what the single env raises (a pose out of reach,
         LAPACK's errors), else nothing (the batch's values are the env's)."""
         for i, env in enumerate(self.envs):
-            if i not in self._problems:
+            if i not in self.failed:
                 x_i = env.robot.forward_kinematics(q[i])
                 np.linalg.inv(env.robot.jacobian(x_i))
 

@@ -339,7 +339,7 @@ class ScaraIsoPathBatch(BatchedScenario):
         q = self.qt.copy()
         if self.noise_std.any():
             for i, env in enumerate(self.envs):
-                if env.sensor_noise_std > 0:
+                if env.sensor_noise_std > 0 and i not in self.failed:  # the single env draws none then
                     q[i] = q[i] + env.np_random.normal(0.0, env.sensor_noise_std, 4)
         self.q = q
         t = self.step_count * self.control_dt
@@ -377,9 +377,11 @@ class ScaraIsoPathBatch(BatchedScenario):
             with np.errstate(invalid="ignore"):  # _solve's: a singular case is decided below
                 e = _solve1(jac, me, signature="dd->d") if _solve1 is not None else None
             if e is None or not np.isfinite(e).all():
-                e = np.stack([_solve(jac[i], me[i]) for i in range(n)])
+                # (an env whose physics went wrong has no command: its row is left at zero)
+                e = np.stack([np.zeros(4) if i in self.failed else _solve(jac[i], me[i]) for i in range(n)])
         elif self.scheme == "joint":
-            e = np.stack([env.arm.inverse_kinematics(x_d[i], env.elbow) - q[i]
+            e = np.stack([np.zeros(4) if i in self.failed
+                          else env.arm.inverse_kinematics(x_d[i], env.elbow) - q[i]
                           for i, env in enumerate(self.envs)])
         else:
             e = me.copy()

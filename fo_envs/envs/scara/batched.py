@@ -102,7 +102,6 @@ class ScaraTrackingBatch(BatchedScenario):
         self._views = [*(e.mj_data.qpos for e in envs), *(e.mj_data.qvel for e in envs), *self._site_xpos,
                        *(v for e in envs for v in e._input_views)]
         self._sizes = (e0.mj_model.nq, e0.mj_model.nv, sum(v.size for v in e0._input_views))
-        self._problems = {}
         # the controller's gains and filter (CartesianImpedanceController with diagonal gains; its
         # period, filter and error derivative are the keywords', the same for the batch)
         c0 = e0.controller
@@ -250,7 +249,7 @@ class ScaraTrackingBatch(BatchedScenario):
         self.q, self.qd = values[:n * nq].reshape(n, nq), values[n * nq:n * (nq + nv)].reshape(n, nv)
         self.xe = values[n * (nq + nv):n * (nq + nv + 3)].reshape(n, 3)
         checked = values[:n * (nq + nv)], values[n * (nq + nv + 3):]
-        self._problems = problems = {}
+        problems = {}
         # every env at once: a sum of squares within the bound has every entry finite, and within it
         dot, limit = mujoco.mju_dot, ControlledEnv._SQUARES_WITHIN_MAXVAL
         if after == before and dot(checked[0], checked[0]) + dot(checked[1], checked[1]) <= limit:
@@ -311,11 +310,11 @@ class ScaraTrackingBatch(BatchedScenario):
         if self._sensing_per_env:
             if not self.own_sensing:  # a subclass's measurement: each env's own (not one that diverged)
                 for i, env in enumerate(self.envs):
-                    if i not in self._problems:
+                    if i not in self.failed:
                         th[:, i] = env._sensed_joint_angles()
             else:  # _sensed_joint_angles: each env's own generator (not an env that diverged)
                 for i, env in enumerate(self.envs):
-                    if env.sensor_noise_std > 0 and i not in self._problems:
+                    if env.sensor_noise_std > 0 and i not in self.failed:
                         th[:, i] = th[:, i] + env.np_random.normal(0.0, env.sensor_noise_std, 4)
             qa[4:] = th[0::2][[0, 1, 0]]
         x_d, v_d, _ = self.x_d, self.v_d, self.a_d = self._reference()

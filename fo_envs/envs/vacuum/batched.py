@@ -95,7 +95,6 @@ class VacuumGripperGraspBatch(BatchedScenario):
         self.meas_q, self.meas_alpha, self.meas_mvf = np.zeros(n), np.zeros(n), np.zeros(n)
         self.theta_f = np.zeros(n)
         self.samples = np.zeros((n, int(max(e.n_steps for e in envs)), 5))  # the env's ``samples``
-        self._problems: dict[int, str] = {}  # the envs whose physics went wrong this step
         self.radius = col("radius")
         # planar_state_loads's terms of the joint state (-sin, -cos, w ** 2): once per state
         self.neg_sin, self.neg_cos, self.w2 = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -319,7 +318,6 @@ class VacuumGripperGraspBatch(BatchedScenario):
                 cause = env._state_problem()
             if cause is not None:
                 problems[i] = cause
-        self._problems = problems
         return problems
 
     def _batch_record(self, act, t):  # _scenario_record: the samples are taken in _batch_advance
@@ -332,7 +330,7 @@ class VacuumGripperGraspBatch(BatchedScenario):
         t = self.step_count * self.control_dt  # env.time
         q = self.qpos0.copy()  # _measure: the env's own draw where it has noise
         for i in np.flatnonzero(self.noise_std > 0):
-            if i not in self._problems:  # ended by its divergence (scattered): no controller, no draw
+            if i not in self.failed:  # ended by its divergence (scattered): no controller, no draw
                 q[i] = self.envs[i]._measure()[0]
         c = self.law
         running = (c["t_start"] - 1e-9 <= t) & (t < c["end"] - 1e-9)
@@ -342,7 +340,7 @@ class VacuumGripperGraspBatch(BatchedScenario):
         target = np.where(t >= c["end"] - 1e-9, c["theta_f"], c["theta_i"])
         alpha = np.where(running, law, c["kp"] * (target - q) - c["kd"] * self.qvel0)
         self.meas_q, self.meas_alpha = q, alpha
-        self.meas_mvf = self._mvfs(alpha, "nominal", skip=self._problems)
+        self.meas_mvf = self._mvfs(alpha, "nominal", skip=self.failed)
         return np.stack([alpha, c["fv"]], axis=1)
 
     def _lost(self):

@@ -340,6 +340,8 @@ class ColumnInfos:
     @classmethod
     def join(cls, parts: list[ColumnInfos]) -> ColumnInfos | None:
         """The infos of the batches side by side (None if their leaves differ)."""
+        if len(parts) == 1:
+            return parts[0]
         first = parts[0]
         if any(p.paths != first.paths for p in parts[1:]):
             return None

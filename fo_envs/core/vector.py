@@ -459,14 +459,10 @@ class ControlledVectorEnv(VectorEnv):
                                "(reset(options={'reset_mask': mask})) before stepping")
         results = self._request("step", [(self._slice(actions, w),) for w in range(self.workers)])
         parts = [results[w] for w in range(self.workers)]
-        columns = [p[4] for p in parts]
-        if all(isinstance(c, ColumnInfos) for c in columns):  # the batched step of every batch
-            joined = ColumnInfos.join(columns) if len(columns) > 1 else columns[0]
-            infos = joined.to_dict() if joined is not None else merge_infos([c.to_dict() for c in columns],
-                                                                             self.sizes)
-        else:
-            infos = merge_infos([c.to_dict() if isinstance(c, ColumnInfos) else c for c in columns],
-                                self.sizes)
+        columns = [p[4] for p in parts]  # ColumnInfos from a batched step in which no env ended
+        joined = ColumnInfos.join(columns) if all(isinstance(c, ColumnInfos) for c in columns) else None
+        infos = joined.to_dict() if joined is not None else merge_infos(
+            [c.to_dict() if isinstance(c, ColumnInfos) else c for c in columns], self.sizes)
         obs = np.concatenate([p[0] for p in parts])
         terminated, truncated = np.concatenate([p[2] for p in parts]), np.concatenate([p[3] for p in parts])
         self._last_obs = obs
@@ -528,11 +524,6 @@ def merge_infos(parts: list[dict], sizes: list[int]) -> dict:
     batch lacks is filled as ``SyncVectorEnv`` fills an env that lacks it: 0 / False / None, mask False."""
     if len(parts) == 1:
         return parts[0]
-    first = parts[0]
-    if all(p.keys() == first.keys() for p in parts[1:]):  # the usual step: every batch has every key
-        return {k: merge_infos([p[k] for p in parts], sizes) if isinstance(v, dict)
-                else np.concatenate([p[k] for p in parts]).astype(v.dtype, copy=False)
-                for k, v in first.items()}
     keys = list(dict.fromkeys(k for p in parts for k in p))
     out = {}
     for key in keys:

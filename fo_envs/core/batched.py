@@ -43,18 +43,19 @@ def batched_class(env_class: type[ControlledEnv], keywords: Keywords) -> type[Ba
     name = getattr(env_class, "batched", None)
     if name is None:
         return None
-    # a subclass inherits ``batched``: with a hook of its own the batch would not be its env
-    owner = next(c for c in env_class.__mro__ if "batched" in c.__dict__)
-    if any(getattr(env_class, h) is not getattr(owner, h) for h in STEP_HOOKS if hasattr(owner, h)):
-        return None
     module, _, attr = name.partition(":")
     cls = getattr(importlib.import_module(module), attr)
+    # a subclass inherits ``batched``: with a hook of its own the batch would not be its env
+    owner = next(c for c in env_class.__mro__ if "batched" in c.__dict__)
+    if any(getattr(env_class, h) is not getattr(owner, h) for h in (*STEP_HOOKS, *cls.mirrored)
+           if hasattr(owner, h)):
+        return None
     return None if cls.unsupported(keywords) is not None else cls
 
 
-#: the env's step methods a batched class mirrors: a subclass that overrides one steps env by env
-#: (its reset and metrics run in the env objects themselves; a batched class that calls a scenario's
-#: own method checks a subclass's override of it itself, as the SCARA's does)
+#: the env's step methods every batched class mirrors: a subclass that overrides one steps env by env
+#: (its reset and metrics run in the env objects themselves); a batched class names the scenario's
+#: own methods it mirrors too (``BatchedScenario.mirrored``)
 STEP_HOOKS = ("step", "command_from_action", "_advance_physics", "_actuator_command", "_observation",
               "_scenario_classical_command", "_scenario_reward_terms", "_scenario_terminated",
               "_scenario_obs_values", "_scenario_cost_terms", "_scenario_info", "_scenario_record",
@@ -66,6 +67,10 @@ class BatchedScenario:
 
     A subclass writes the array forms of its scenario's hooks (``_batch_*``) and the copies of its
     state between the env objects and its arrays (``_gather``, ``_scatter``)."""
+
+    #: the scenario's own methods (beyond ``STEP_HOOKS``) whose array forms the class is: an env
+    #: subclass that overrides one steps env by env (``batched_class``)
+    mirrored: tuple[str, ...] = ()
 
     @classmethod
     def unsupported(cls, kw: Keywords) -> str | None:

@@ -210,8 +210,8 @@ def test_subclasses_of_the_env(env_class, kw, mode):
         ended, seen, _ = _run_equal(native, sync, 150, seed=6)
         assert ended >= 3
         native.reset(seed=1)
+        assert (native.batched is None) == (env_class is _OtherReward), native.batched
         stepper = ScaraTrackingBatch(native._batches[0].venv.envs)
-        assert bool(stepper.foreign) == (env_class is _OtherReward), stepper.foreign
         assert stepper.own_sensing == (env_class is _OtherReward)
     finally:
         native.close()

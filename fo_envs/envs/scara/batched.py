@@ -29,8 +29,8 @@ hooks use a plain index when they are all equal (the usual case).
 
 Subclasses of the env (the vector env takes the batched class from the class attribute, which they
 inherit): a measurement of their own (``_sensed_joint_angles``, e.g. ``scara.studies.StudyScara``'s
-encoder and filter) is asked of each env; one that overrides any other hook mirrored here
-(``MIRRORED``) has each env step itself.
+encoder and filter) is asked of each env; one that overrides any other hook mirrored here (the
+base's ``STEP_HOOKS`` and ``mirrored``) steps env by env (``core.batched.batched_class``).
 """
 
 from __future__ import annotations
@@ -62,20 +62,14 @@ class ScaraTrackingBatch(BatchedScenario):
         generator, in env order), the payloads and both tasks (at reset, which the envs do)."""
         return super().unsupported(kw)
 
-    #: the env's hooks whose array forms this class is: an env class that overrides one of them (a
-    #: subclass of the env, e.g. a study's) has each env step itself (``step``)
-    MIRRORED = ("step", "_step_tail", "command_from_action", "_delayed", "_saturated", "_advance_physics",
-                "_actuator_command", "_observation",
-                "_scenario_classical_command", "_scenario_obs_values", "_reference", "tracking_error",
-                "_scenario_record", "_true_error", "_over_error_limit", "_scenario_reward_terms",
-                "_scenario_terminated", "_scenario_cost_terms", "_scenario_info")
+    #: the env's own methods whose array forms this class is, beyond the base's ``STEP_HOOKS``: an env
+    #: subclass that overrides one (but ``_sensed_joint_angles``) steps env by env
+    mirrored = ("_delayed", "_saturated", "_reference", "tracking_error", "_true_error", "_over_error_limit")
 
     def __init__(self, envs):
         e0 = envs[0]
         n = len(envs)
         classes = {type(e) for e in envs}
-        self.foreign = sorted({h for c in classes for h in self.MIRRORED
-                               if getattr(c, h) is not getattr(ScaraTrackingEnv, h)})
         # a measurement of the subclass's own (its _sensed_joint_angles) is asked of each env
         own = ScaraTrackingEnv._sensed_joint_angles
         self.own_sensing = all(c._sensed_joint_angles is own for c in classes)
@@ -160,29 +154,6 @@ class ScaraTrackingBatch(BatchedScenario):
             self._motion_refs = _MOTIONS.setdefault(key, {})
 
     # ---- state ------------------------------------------------------------------------
-    def scatter(self, i):
-        if not self.foreign:  # (else the env objects hold the state: they step themselves)
-            super().scatter(i)
-
-    def step(self, actions):
-        """The base's batched step; with an env class whose hooks are its own (``foreign``), each env's
-        own ``step``, the infos then each env's (as the base's step gives them when some env ends)."""
-        if not self.foreign:
-            return super().step(actions)
-        if not self.ready.all():
-            i = int(np.flatnonzero(~self.ready)[0])
-            self.envs[i]._require_reset()
-            raise RuntimeError(f"env {i} of the batch has ended its episode: reset it before stepping")
-        n = self.n
-        obs, infos = [], []
-        rewards, terminated, truncated = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
-        for i, env in enumerate(self.envs):
-            o, rewards[i], terminated[i], truncated[i], info = env.step(actions[i])
-            obs.append(o)
-            infos.append(info)
-            self.ready[i] = not (terminated[i] or truncated[i])
-        return np.stack(obs), rewards, terminated, truncated, infos
-
     def _gather(self, i):
         env = self.envs[i]
         c = env.controller

@@ -16,9 +16,8 @@ times the native vector env (``gym.make_vec(id, num_envs=N)``, fo_envs.core.vect
 batch steps (each of its N envs runs ``steps`` steps, autoreset included, as the one env does: an env
 that caches per episode, e.g. the ankle's plans, is compared at the same point of its episodes)
 against one ``gym.make`` env over ``steps`` steps, in the same run:
-``speedup = vector_env_steps_per_s / env_steps_per_s``. A run with
-``workers=1`` (the whole batch in this process) separates what the worker processes give from what
-stepping the batch without ``gym.make``'s wrappers gives.
+``speedup = vector_env_steps_per_s / env_steps_per_s``, in the vector env's default layout and in
+the other one (one process with its physics on threads against a worker process per core).
 """
 
 from __future__ import annotations
@@ -31,6 +30,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from fo_envs.core.parallel import default_jobs
 from fo_envs.registry import ENVS, register_all
 
 DEFAULT_ENV = "fo_envs/ScaraTracking-v0"
@@ -62,10 +62,14 @@ def _time_vector(venv, batch_steps: int) -> float:
 
 
 def measure_vector(env_id: str = DEFAULT_ENV, num_envs: int = 16, steps: int = 3000) -> dict[str, float]:
-    """Time the native vector env of ``num_envs`` against one env, ``steps`` env steps each; returns
-    ``{"num_envs", "workers", "batched", "env_steps_per_s", "vector_env_steps_per_s",
-    "vector_one_worker_env_steps_per_s", "speedup", "speedup_one_worker"}``; ``batched``: whether
-    the scenario's batched class steps its batches (``core.batched``), else env by env."""
+    """Time the native vector env of ``num_envs`` against one env, ``steps`` env steps each, in its
+    default layout and in the other one (a default of one process, its physics on threads, against
+    a worker process per core; a default of processes against one process); returns ``{"num_envs",
+    "batched", "workers", "threads", "env_steps_per_s", "vector_env_steps_per_s", "speedup",
+    "other_workers", "other_threads", "other_env_steps_per_s", "speedup_other"}``: ``workers`` the
+    processes (this one included), ``threads`` each one's physics threads (``core.vector``);
+    ``batched``: whether the scenario's batched class steps its batches (``core.batched``), else env
+    by env."""
     steps = _check_steps(steps)
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -78,24 +82,27 @@ def measure_vector(env_id: str = DEFAULT_ENV, num_envs: int = 16, steps: int = 3
         single_rate = steps / _time_env(env, steps)
     finally:
         env.close()
-    batch_steps = steps
-    rates = {}
-    for key, workers in (("vector", None), ("one_worker", 1)):
+    row: dict = {"num_envs": num_envs, "env_steps_per_s": single_rate}
+    workers = None  # the default layout first, then the other one
+    for prefix in ("vector_", "other_"):
         venv = gym.make_vec(env_id, num_envs=num_envs, action_mode="residual", workers=workers)
         try:
+            layout = venv.unwrapped
+            batched, used = layout.batched is not None, (layout.workers, layout.threads)
             venv.reset(seed=0)
             _time_vector(venv, max(10, min(steps // 10, 200)))  # the one env's warm-up
             venv.reset(seed=0)
-            rates[key] = num_envs * batch_steps / _time_vector(venv, batch_steps)
-            rates[key + "_workers"] = venv.unwrapped.workers
-            rates["batched"] = venv.unwrapped.batched is not None
+            rate = num_envs * steps / _time_vector(venv, steps)
         finally:
             venv.close()
-    return {"num_envs": num_envs, "workers": rates["vector_workers"], "batched": rates["batched"],
-            "env_steps_per_s": single_rate,
-            "vector_env_steps_per_s": rates["vector"],
-            "vector_one_worker_env_steps_per_s": rates["one_worker"],
-            "speedup": rates["vector"] / single_rate, "speedup_one_worker": rates["one_worker"] / single_rate}
+        if prefix == "vector_":
+            row.update(batched=batched, workers=used[0], threads=used[1], vector_env_steps_per_s=rate,
+                       speedup=rate / single_rate)
+            workers = min(default_jobs(), num_envs) if used[0] == 1 else 1
+        else:
+            row.update(other_workers=used[0], other_threads=used[1], other_env_steps_per_s=rate,
+                       speedup_other=rate / single_rate)
+    return row
 
 
 def run_vector(num_envs: int, steps: int = 3000, as_json: bool = False, env_ids=None) -> list[dict]:
@@ -103,21 +110,29 @@ def run_vector(num_envs: int, steps: int = 3000, as_json: bool = False, env_ids=
     or with ``as_json`` one JSON object per env and line (the table then on stderr)."""
     steps = _check_steps(steps)
     return _run_each(env_ids, as_json, f"{steps} steps of one env, then of {num_envs} in the native vector "
-                     "env (worker processes, then in this process)",
+                     "env (its default layout, then the other one)",
                      lambda env_id: measure_vector(env_id, num_envs, steps),
                      lambda rows: format_vector_table(rows, steps))
+
+
+def _layout(workers: int, threads: int) -> str:
+    """'1 process x 2 threads', '2 processes': the processes and each one's physics threads."""
+    text = f"{workers} process{'es' if workers > 1 else ''}"
+    return text + (f" x {threads} threads" if threads > 1 else "")
 
 
 def format_vector_table(rows: list[dict], steps: int) -> str:
     """The Markdown table of ``run_vector``'s rows."""
     lines = [f"native vector env (gym.make_vec) against one gym.make env, {steps} steps of every env "
              "(residual, zero action), one run:", "",
-             "| env | N | batched | one env steps/s | vector env steps/s | speedup | in one process: steps/s "
-             "| speedup |", "|---|---|---|---|---|---|---|---|"]
+             "| env | N | batched | one env steps/s | vector env steps/s (default layout) | speedup "
+             "| other layout: steps/s | speedup |", "|---|---|---|---|---|---|---|---|"]
     lines += [f"| {r['env']} | {r['num_envs']} | {'yes' if r['batched'] else 'no'} "
               f"| {r['env_steps_per_s']:,.0f} "
-              f"| {r['vector_env_steps_per_s']:,.0f} ({r['workers']} workers) | {r['speedup']:.2f}x "
-              f"| {r['vector_one_worker_env_steps_per_s']:,.0f} | {r['speedup_one_worker']:.2f}x |"
+              f"| {r['vector_env_steps_per_s']:,.0f} ({_layout(r['workers'], r['threads'])}) "
+              f"| {r['speedup']:.2f}x "
+              f"| {r['other_env_steps_per_s']:,.0f} ({_layout(r['other_workers'], r['other_threads'])}) "
+              f"| {r['speedup_other']:.2f}x |"
               for r in rows]
     return "\n".join(lines)
 

@@ -2,6 +2,7 @@
 and a table. The output's shape is tested on a few steps; speed never is."""
 
 import json
+import os
 
 import pytest
 
@@ -66,8 +67,8 @@ def test_cli_refuses_an_env_id_with_all(capsys):
     assert "give an ENV_ID or --all, not both" in capsys.readouterr().err
 
 
-VECTOR_KEYS = {"env", "num_envs", "workers", "batched", "env_steps_per_s", "vector_env_steps_per_s",
-               "vector_one_worker_env_steps_per_s", "speedup", "speedup_one_worker"}
+VECTOR_KEYS = {"env", "num_envs", "batched", "workers", "threads", "env_steps_per_s", "vector_env_steps_per_s",
+               "speedup", "other_workers", "other_threads", "other_env_steps_per_s", "speedup_other"}
 
 
 def test_run_vector_rows_json_and_table(capsys):
@@ -77,8 +78,9 @@ def test_run_vector_rows_json_and_table(capsys):
     for row, env_id in zip(rows, TWO, strict=True):
         assert set(row) == VECTOR_KEYS and row["env"] == env_id and row["num_envs"] == 3
         assert row["speedup"] == pytest.approx(row["vector_env_steps_per_s"] / row["env_steps_per_s"])
-        assert row["speedup_one_worker"] == pytest.approx(
-            row["vector_one_worker_env_steps_per_s"] / row["env_steps_per_s"])
+        assert row["speedup_other"] == pytest.approx(row["other_env_steps_per_s"] / row["env_steps_per_s"])
+        # the other layout: one process if the default has workers, else a process per core
+        assert (row["workers"] == 1) != (row["other_workers"] == 1) or os.cpu_count() == 1
     assert "| fo_envs/CableAnkleRehab-v0 | 3 |" in captured.err
 
 

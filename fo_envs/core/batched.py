@@ -30,11 +30,11 @@ from __future__ import annotations
 import importlib
 from collections.abc import Sequence
 
-import mujoco
 import numpy as np
 
 from fo_envs.core.contract import Keywords
 from fo_envs.core.controlled_env import ControlledEnv
+from fo_envs.core.mjutil import PhysicsThreads
 
 
 def batched_class(env_class: type[ControlledEnv], keywords: Keywords) -> type[BatchedScenario] | None:
@@ -71,6 +71,16 @@ class BatchedScenario:
     #: the scenario's own methods (beyond ``STEP_HOOKS``) whose array forms the class is: an env
     #: subclass that overrides one steps env by env (``batched_class``)
     mirrored: tuple[str, ...] = ()
+
+    #: True when the class steps its envs' physics in one ``physics.step`` call a control period, so
+    #: that threads run it on every core: the vector env then steps its batch in one process by
+    #: default (``core.vector``), which measured faster than a worker process per core for these
+    #: scenarios (docs/benchmark.md, "Vector envs")
+    threaded_physics: bool = False
+
+    #: the threads its envs' models step on (``core.mjutil.PhysicsThreads``): the vector env gives its
+    #: batch's; by default this thread alone
+    physics: PhysicsThreads = PhysicsThreads(1)
 
     @classmethod
     def unsupported(cls, kw: Keywords) -> str | None:
@@ -274,10 +284,12 @@ class BatchedScenario:
         checks after it (a changed warning counter, then a non-finite state or input: the env's own
         ``_warning_problem`` and ``_state_problem`` say why); return {env: cause}."""
         problems = {}
-        for i, env in enumerate(self.envs):
-            before = env._warning_number.tolist()
-            env._ctrl[:] = act[i]
-            mujoco.mj_step(env.mj_model, env.mj_data, nstep=env.n_substeps)
+        befores = []
+        for env, u in zip(self.envs, act, strict=True):
+            befores.append(env._warning_number.tolist())
+            env._ctrl[:] = u
+        self.physics.step([(env.mj_model, env.mj_data, env.n_substeps) for env in self.envs])
+        for i, (env, before) in enumerate(zip(self.envs, befores, strict=True)):
             cause = None
             if env._warning_number.tolist() != before:
                 cause = env._warning_problem(np.array(before)[env._DIVERGENCE_WARNINGS])

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import queue
+import threading
+
 import mujoco
 import numpy as np
 
@@ -26,3 +30,94 @@ def physics_clock(n: int, dt: float) -> np.ndarray:
     so entry j is the sequential sum of j steps (``np.add.accumulate``), not ``j * dt``. A batched env
     whose envs share one model sets each env's own clock from it."""
     return np.concatenate([[0.0], np.add.accumulate(np.full(int(n), float(dt)))])
+
+
+class PhysicsThreads:
+    """``mujoco.mj_step`` of many (model, data) pairs on ``threads`` threads, this one included.
+
+    MuJoCo releases Python's GIL inside ``mj_step``, so the envs of a vector-env batch can step their
+    own models at once: each pair is stepped by exactly the call a single env makes, on its own data,
+    so every env keeps its bits (only which core computes it changes). Measured on this project's
+    2-core machine (docs/benchmark.md, "Vector envs"): the control period of 16 SCARA models took
+    727-799 us on 2 threads against 1,409-1,454 us on one (16 3-PUU models: 2,117-2,129 us against
+    ~4,700 us); MuJoCo's own ``mujoco.batch.Batch`` took 700 us but steps copies of the data, which
+    an env would then copy back (9 us an env). A ``ThreadPoolExecutor`` cost ~30 us more a call than
+    the plain queues used here.
+
+    The pairs are split into ``threads`` contiguous parts of equal count; the helper threads step
+    theirs while this thread steps the first. ``threads=1`` is the plain loop. An error in a helper
+    (MuJoCo's ``FatalError``) is raised here once every part is done. One call at a time (a lock).
+    Safe across ``fork``: a child process gets fresh helpers when it first steps."""
+
+    def __init__(self, threads: int = 1):
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
+        self.threads = threads
+        self._lock = threading.Lock()
+        self._helpers: list | None = None  # (thread, its inbox) each, started at the first step
+        self._pid = None
+        self._done: queue.SimpleQueue = queue.SimpleQueue()
+
+    def _start(self) -> None:
+        self._helpers, self._pid = [], os.getpid()
+        self._done = queue.SimpleQueue()
+        for k in range(1, self.threads):
+            inbox: queue.SimpleQueue = queue.SimpleQueue()
+            t = threading.Thread(target=self._serve, args=(inbox, self._done), daemon=True,
+                                 name=f"fo_envs-physics-{k}")
+            t.start()
+            self._helpers.append((t, inbox))
+
+    @staticmethod
+    def _serve(inbox: queue.SimpleQueue, done: queue.SimpleQueue) -> None:
+        while True:
+            work = inbox.get()
+            if work is None:
+                return
+            try:
+                _step_each(work)
+                done.put(None)
+            except BaseException as exc:  # raised by the caller
+                done.put(exc)
+
+    def step(self, work: list[tuple[mujoco.MjModel, mujoco.MjData, int]]) -> None:
+        """``mujoco.mj_step(model, data, nstep)`` for each (model, data, nstep) of ``work``."""
+        if self.threads == 1 or len(work) < 2:
+            _step_each(work)
+            return
+        with self._lock:
+            if self._helpers is None or self._pid != os.getpid():
+                self._start()
+            parts = min(self.threads, len(work))
+            size, extra = divmod(len(work), parts)
+            bounds = [0]
+            for p in range(parts):
+                bounds.append(bounds[-1] + size + (p < extra))
+            for p in range(1, parts):
+                self._helpers[p - 1][1].put(work[bounds[p]:bounds[p + 1]])
+            error = None
+            try:
+                _step_each(work[:bounds[1]])
+            except BaseException as exc:
+                error = exc
+            for _ in range(1, parts):  # every helper's answer, before raising
+                answer = self._done.get()
+                error = error or answer
+            if error is not None:
+                raise error
+
+    def close(self) -> None:
+        """Stop the helper threads (a later ``step`` starts new ones)."""
+        with self._lock:
+            if self._helpers is not None and self._pid == os.getpid():
+                for _, inbox in self._helpers:
+                    inbox.put(None)
+                for t, _ in self._helpers:
+                    t.join()
+            self._helpers = None
+
+
+def _step_each(work) -> None:
+    step = mujoco.mj_step
+    for model, data, nstep in work:
+        step(model, data, nstep)  # (nstep positional: pybind11's cheaper call)

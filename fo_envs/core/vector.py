@@ -41,7 +41,9 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from fo_envs.core.batched import ColumnInfos, batched_class
+from fo_envs.core.contract import check_keywords
 from fo_envs.core.controlled_env import ControlledEnv
+from fo_envs.core.mjutil import PhysicsThreads
 from fo_envs.core.parallel import default_jobs
 
 
@@ -66,12 +68,14 @@ class _Batch(SyncVectorEnv):
     infos once per batch (``stack_infos``) instead of once per env and key (``_add_info``), which cost
     about 60 us per env step (a quarter of the 2R arm's step); the result is the same dict of arrays."""
 
-    def __init__(self, env_class: type, n: int, env_kwargs: dict, autoreset_mode):
+    def __init__(self, env_class: type, n: int, env_kwargs: dict, autoreset_mode, threads: int = 1):
         super().__init__([partial(env_class, **env_kwargs)] * n, copy=False, autoreset_mode=autoreset_mode)
         #: the scenario's batched class for these keywords (None: env by env); ``stepper`` is built from
         #: the envs whenever they may have changed outside a step (``_fresh``)
         self.batched = batched_class(env_class, self.envs[0].keywords)
         self._stepper = None
+        #: the threads the batched class steps its envs' models on (``threaded_physics``)
+        self.physics = PhysicsThreads(threads)
 
     def _fresh(self) -> None:
         """The envs hold the state (the batch copied it back); a new batch is built at the next step."""
@@ -83,10 +87,15 @@ class _Batch(SyncVectorEnv):
         self._fresh()
         return super().reset(seed=seed, options=options)
 
+    def close_extras(self, **kwargs):
+        self.physics.close()
+        super().close_extras(**kwargs)
+
     def step(self, actions):
         if self.batched is not None and not self._autoreset_envs.any():
             if self._stepper is None and self.batched.fits(self.envs) is None:
                 self._stepper = self.batched(self.envs)
+                self._stepper.physics = self.physics
             if self._stepper is not None:
                 return self._batched_step(actions)
         self._fresh()
@@ -197,10 +206,10 @@ def _handle(venv: _Batch, command: str, args: tuple):
     raise ValueError(f"unknown request {command!r}")
 
 
-def _worker(conn, env_class: type, n: int, env_kwargs: dict, autoreset_mode: str) -> None:
+def _worker(conn, env_class: type, n: int, env_kwargs: dict, autoreset_mode: str, threads: int) -> None:
     """A worker process: builds its batch, then answers requests until ``close`` (or the pipe ends)."""
     try:
-        venv = _Batch(env_class, n, env_kwargs, autoreset_mode)
+        venv = _Batch(env_class, n, env_kwargs, autoreset_mode, threads)
         conn.send((True, None))
     except Exception as exc:  # a bad keyword: the parent raises it
         conn.send((False, _portable(exc)))
@@ -256,8 +265,8 @@ def _portable(exc: BaseException) -> BaseException:
 class _LocalBatch:
     """A batch in this process, with the remote batch's send/receive interface."""
 
-    def __init__(self, env_class, n, env_kwargs, autoreset_mode):
-        self.venv = _Batch(env_class, n, env_kwargs, autoreset_mode)
+    def __init__(self, env_class, n, env_kwargs, autoreset_mode, threads):
+        self.venv = _Batch(env_class, n, env_kwargs, autoreset_mode, threads)
         self._result = None
 
     def send(self, command: str, *args) -> None:
@@ -279,10 +288,11 @@ class _LocalBatch:
 class _RemoteBatch:
     """A batch in a worker process, reached through a pipe."""
 
-    def __init__(self, context, env_class, n, env_kwargs, autoreset_mode, index: int):
+    def __init__(self, context, env_class, n, env_kwargs, autoreset_mode, threads, index: int):
         self.index = index
         self.conn, child = context.Pipe()
-        self.process = context.Process(target=_worker, args=(child, env_class, n, env_kwargs, autoreset_mode),
+        self.process = context.Process(target=_worker,
+                                       args=(child, env_class, n, env_kwargs, autoreset_mode, threads),
                                        name=f"fo_envs-vector-{index}", daemon=True)
         self.process.start()
         child.close()
@@ -334,8 +344,14 @@ class ControlledVectorEnv(VectorEnv):
             raise TypeError(f"env_class must be a ControlledEnv subclass, got {env_class!r}")
         num_envs = _check_count("num_envs", num_envs)
         workers = _check_count("workers", workers, allow_none=True)
+        cores = default_jobs()
         if workers is None:
-            workers = min(default_jobs(), num_envs)
+            # one process whose batch's physics runs on threads, when the scenario's batched class can
+            # (measured faster: no pickling, no pipe), else a process per core
+            kw = check_keywords(env_class.params, env_kwargs, owner=env_class.__name__,
+                                n_actuators=len(env_class.command_names))
+            threaded = getattr(batched_class(env_class, kw), "threaded_physics", False)
+            workers = 1 if threaded else min(cores, num_envs)
         if workers > num_envs:
             raise ValueError(f"workers must be at most num_envs ({num_envs}): a worker steps at least one "
                              f"env; got workers={workers}")
@@ -352,6 +368,8 @@ class ControlledVectorEnv(VectorEnv):
         self.workers = workers
         self.autoreset_mode = mode
         self.sizes = batch_sizes(num_envs, workers)
+        #: the physics threads of each batch: the cores the workers leave (``core.mjutil.PhysicsThreads``)
+        self.threads = max(1, cores // workers)
         self._offsets = np.cumsum([0, *self.sizes]).tolist()
         self._batches: list = []
         self._ended = np.zeros(num_envs, bool)  # the envs whose last step ended an episode
@@ -359,9 +377,10 @@ class ControlledVectorEnv(VectorEnv):
         ctx = mp.get_context(context)
         try:
             # the workers first (they build their batches while this process builds batch 0)
-            remote = [_RemoteBatch(ctx, env_class, n, env_kwargs, mode.value, w)
+            remote = [_RemoteBatch(ctx, env_class, n, env_kwargs, mode.value, self.threads, w)
                       for w, n in enumerate(self.sizes[1:], 1)]
-            self._batches = [_LocalBatch(env_class, self.sizes[0], env_kwargs, mode.value), *remote]
+            self._batches = [_LocalBatch(env_class, self.sizes[0], env_kwargs, mode.value, self.threads),
+                             *remote]
             for batch in remote:
                 batch.receive()  # built, or the error (e.g. a bad keyword) raised here
         except BaseException:

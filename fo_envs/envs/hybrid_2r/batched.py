@@ -69,6 +69,8 @@ class _Env:
 class HybridForce2RBatch(BatchedScenario):
     """N ``HybridForce2REnv`` stepped together, bit for bit as each alone."""
 
+    threaded_physics = True
+
     @classmethod
     def unsupported(cls, kw):
         # every keyword of the scenario is covered (both controllers, the three joint models, both
@@ -77,6 +79,7 @@ class HybridForce2RBatch(BatchedScenario):
 
     def __init__(self, envs):
         self.st = [self._constants(e) for e in envs]
+        self._physics = [(e.mj_model, e.mj_data, e.n_substeps) for e in envs]
         self.fo = type(envs[0].controller.position_law) is FractionalLaw
         for e in envs:
             c = e.controller
@@ -240,18 +243,22 @@ class HybridForce2RBatch(BatchedScenario):
         ``_scenario_record``'s, before the physics."""
         problems = {}
         rows = []
-        isfinite, dot, step = math.isfinite, mujoco.mju_dot, mujoco.mj_step
+        isfinite, dot = math.isfinite, mujoco.mju_dot
         limit = self.envs[0]._SQUARES_WITHIN_MAXVAL
         dt = self.control_dt
-        for i, (env, s, u, a, k) in enumerate(zip(self.envs, self.st, us, taus, self.step_count.tolist(),
-                                                  strict=True)):
-            model, data, substeps, warnings, ctrl, qpos, qvel, f_, x_ = s.mj
+        befores = []
+        for s, a in zip(self.st, taus, strict=True):
+            _, _, _, warnings, ctrl, *_ = s.mj
             # _scenario_record(u, t_k): the reference and the state the last measurement saw
             s.rec.append((s.y_d - s.yc_true, s.f_d - s.fc, a[0], a[1], s.yc_true - s.yc_op, s.fc))
-            before = warnings.tolist()
+            befores.append(warnings.tolist())
+            ctrl[0], ctrl[1] = a  # two scalar stores: a third of a slice store's cost
+        self.physics.step(self._physics)  # each env's own mj_step, on the batch's threads
+        steps = self.step_count.tolist()
+        for i, (env, s, u, a, k, before) in enumerate(zip(self.envs, self.st, us, taus, steps, befores,
+                                                          strict=True)):
+            _, _, _, warnings, _, qpos, qvel, f_, x_ = s.mj
             a1, a2 = a
-            ctrl[0], ctrl[1] = a1, a2  # two scalar stores: a third of a slice store's cost
-            step(model, data, nstep=substeps)
             cause = None
             if warnings.tolist() != before:
                 cause = env._warning_problem(np.array(before)[env._DIVERGENCE_WARNINGS])

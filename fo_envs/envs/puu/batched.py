@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 
-import mujoco
 import numpy as np
 from numpy.linalg import _umath_linalg
 
@@ -78,6 +77,8 @@ def _matvec(m: np.ndarray, v: np.ndarray) -> np.ndarray:
 class PuuContactBatch(BatchedScenario):
     """N ``PuuContactEnv`` stepped together, bit for bit as each alone."""
 
+    threaded_physics = True
+
     @classmethod
     def unsupported(cls, kw):
         """The base's (``action_delay``, ``metrics_every_substep``): every keyword of the env's own is
@@ -94,6 +95,7 @@ class PuuContactBatch(BatchedScenario):
         # each env's model, data and the views of its arrays, bound once (each ``mj_data.<name>`` builds
         # a new array object)
         self.mj = [(e.mj_model, e.mj_data, e._warning_number, e._ctrl) for e in envs]
+        self._physics = [(e.mj_model, e.mj_data, self.sub) for e in envs]
         self._qpos = [e.mj_data.qpos for e in envs]
         self._qvel = [e.mj_data.qvel for e in envs]
         self._site_xpos = [e.mj_data.site_xpos for e in envs]
@@ -203,11 +205,12 @@ class PuuContactBatch(BatchedScenario):
         MuJoCo's warnings, then ``_state_problem``'s tests, on the stacked state."""
         self._batch_record(act, self.step_count * self.control_dt)
         problems = {}
-        sub, step = self.sub, mujoco.mj_step
-        for i, (m, d, warn, ctrl) in enumerate(self.mj):
-            before = warn.tolist()
-            ctrl[:] = act[i]
-            step(m, d, sub)  # mj_step(m, d, nstep): positional, pybind11's cheaper call
+        befores = []
+        for (_, _, warn, ctrl), u in zip(self.mj, act, strict=True):
+            befores.append(warn.tolist())
+            ctrl[:] = u
+        self.physics.step(self._physics)  # each env's own mj_step, on the batch's threads
+        for i, ((_, _, warn, _), before) in enumerate(zip(self.mj, befores, strict=True)):
             if warn.tolist() != before:
                 cause = self.envs[i]._warning_problem(np.array(before)[self.envs[i]._DIVERGENCE_WARNINGS])
                 if cause is not None:

@@ -54,6 +54,8 @@ _MOTIONS: dict[tuple, dict[float, tuple]] = {}
 class ScaraTrackingBatch(BatchedScenario):
     """N ``ScaraTrackingEnv`` stepped together, bit for bit as each alone."""
 
+    threaded_physics = True
+
     @classmethod
     def unsupported(cls, kw):
         """The base's (``action_delay``, ``metrics_every_substep``: they step env by env). Every one of
@@ -87,7 +89,8 @@ class ScaraTrackingBatch(BatchedScenario):
         self.qadr, self.vadr = e0.arm._qadr, e0.arm._vadr
         # each env's model and data, and live views of its MuJoCo arrays bound once (each
         # ``data.<name>`` builds a new array object)
-        self._physics = [(e.mj_model, e.mj_data, e.n_substeps, e._ctrl) for e in envs]
+        self._physics = [(e.mj_model, e.mj_data, e.n_substeps) for e in envs]
+        self._ctrls = [e._ctrl for e in envs]
         self._warnings = [e._warning_number for e in envs]
         self._warnings_before = np.concatenate(self._warnings).tolist()
         self._site_xpos = [e.mj_data.site_xpos[e.arm._site_e] for e in envs]
@@ -207,10 +210,9 @@ class ScaraTrackingBatch(BatchedScenario):
         self._batch_record(act, None)
         # the counters as the last step left them (only MuJoCo's steps change them within a batch)
         before = self._warnings_before
-        step = mujoco.mj_step
-        for (m, d, sub, ctrl), u in zip(self._physics, act, strict=True):
+        for ctrl, u in zip(self._ctrls, act, strict=True):
             ctrl[:] = u
-            step(m, d, sub)  # (nstep: positional, cheaper than the keyword)
+        self.physics.step(self._physics)
         after = self._warnings_before = np.concatenate(self._warnings).tolist()
         if self._k is not None:
             self._k += 1

@@ -67,7 +67,8 @@ def test_cli_refuses_an_env_id_with_all(capsys):
     assert "give an ENV_ID or --all, not both" in capsys.readouterr().err
 
 
-VECTOR_KEYS = {"env", "num_envs", "batched", "workers", "threads", "env_steps_per_s", "vector_env_steps_per_s",
+VECTOR_KEYS = {"env", "num_envs", "batched", "workers", "threads", "env_steps_per_s",
+               "vector_env_steps_per_s",
                "speedup", "other_workers", "other_threads", "other_env_steps_per_s", "speedup_other"}
 
 

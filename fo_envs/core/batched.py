@@ -72,11 +72,11 @@ class BatchedScenario:
     #: subclass that overrides one steps env by env (``batched_class``)
     mirrored: tuple[str, ...] = ()
 
-    #: True when the class steps its envs' physics in one ``physics.step`` call a control period, so
-    #: that threads run it on every core: the vector env then steps its batch in one process by
-    #: default (``core.vector``), which measured faster than a worker process per core for these
-    #: scenarios (docs/benchmark.md, "Vector envs")
-    threaded_physics: bool = False
+    #: True when N envs of this class step faster in one process than split over a worker process
+    #: per core: its physics on threads (``physics``, MuJoCo releases the GIL in ``mj_step``) or one
+    #: model for all, and no pickling or pipe; the vector env's default layout then (``core.vector``;
+    #: measured per scenario, docs/benchmark.md, "Vector envs")
+    in_one_process: bool = False
 
     #: the threads its envs' models step on (``core.mjutil.PhysicsThreads``): the vector env gives its
     #: batch's; by default this thread alone

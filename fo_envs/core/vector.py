@@ -74,7 +74,7 @@ class _Batch(SyncVectorEnv):
         #: the envs whenever they may have changed outside a step (``_fresh``)
         self.batched = batched_class(env_class, self.envs[0].keywords)
         self._stepper = None
-        #: the threads the batched class steps its envs' models on (``threaded_physics``)
+        #: the threads the batched class steps its envs' models on (``BatchedScenario.physics``)
         self.physics = PhysicsThreads(threads)
 
     def _fresh(self) -> None:
@@ -346,12 +346,12 @@ class ControlledVectorEnv(VectorEnv):
         workers = _check_count("workers", workers, allow_none=True)
         cores = default_jobs()
         if workers is None:
-            # one process whose batch's physics runs on threads, when the scenario's batched class can
-            # (measured faster: no pickling, no pipe), else a process per core
+            # one process (its physics on threads) when the scenario's batched class runs faster so
+            # (BatchedScenario.in_one_process), else a process per core
             kw = check_keywords(env_class.params, env_kwargs, owner=env_class.__name__,
                                 n_actuators=len(env_class.command_names))
-            threaded = getattr(batched_class(env_class, kw), "threaded_physics", False)
-            workers = 1 if threaded else min(cores, num_envs)
+            one = getattr(batched_class(env_class, kw), "in_one_process", False)
+            workers = 1 if one else min(cores, num_envs)
         if workers > num_envs:
             raise ValueError(f"workers must be at most num_envs ({num_envs}): a worker steps at least one "
                              f"env; got workers={workers}")

@@ -69,7 +69,7 @@ class _Env:
 class HybridForce2RBatch(BatchedScenario):
     """N ``HybridForce2REnv`` stepped together, bit for bit as each alone."""
 
-    threaded_physics = True
+    in_one_process = True  # its envs' models step on the batch's threads (measured: docs/benchmark.md)
 
     @classmethod
     def unsupported(cls, kw):

@@ -22,6 +22,8 @@ from fo_envs.envs.inertial_axis.model import replicated_model
 class InertialAxisBatch(BatchedScenario):
     """N ``InertialAxisEnv`` stepped together, bit for bit as each alone."""
 
+    in_one_process = True  # one MuJoCo model steps the batch: no pickling, no pipe (docs/benchmark.md)
+
     @classmethod
     def fits(cls, envs):
         """The rotors share one model: forces a user applied on an env's own data (which the env never

@@ -77,7 +77,7 @@ def _matvec(m: np.ndarray, v: np.ndarray) -> np.ndarray:
 class PuuContactBatch(BatchedScenario):
     """N ``PuuContactEnv`` stepped together, bit for bit as each alone."""
 
-    threaded_physics = True
+    in_one_process = True  # its envs' models step on the batch's threads (measured: docs/benchmark.md)
 
     @classmethod
     def unsupported(cls, kw):

@@ -131,6 +131,8 @@ def _reproduces(model: mujoco.MjModel, own: mujoco.MjModel, i: int) -> bool:
 class ScaraIsoPathBatch(BatchedScenario):
     """N ``ScaraIsoPathEnv`` stepped together, bit for bit as each alone."""
 
+    in_one_process = True  # one MuJoCo model steps the batch: no pickling, no pipe (docs/benchmark.md)
+
     @classmethod
     def unsupported(cls, kw):
         # the base's: action_delay, metrics_every_substep (a sample per physics step re-reads MuJoCo's

@@ -54,7 +54,7 @@ _MOTIONS: dict[tuple, dict[float, tuple]] = {}
 class ScaraTrackingBatch(BatchedScenario):
     """N ``ScaraTrackingEnv`` stepped together, bit for bit as each alone."""
 
-    threaded_physics = True
+    in_one_process = True  # its envs' models step on the batch's threads (measured: docs/benchmark.md)
 
     @classmethod
     def unsupported(cls, kw):

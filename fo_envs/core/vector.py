@@ -1,26 +1,34 @@
-"""The native vector env: N copies of one scenario, in batches, one batch per worker process
-(issue 16, item 3).
+"""The native vector env: N copies of one scenario, in batches, one batch per worker process or all
+in this one with its physics on threads (issue 16, item 3).
 
 ``gym.make_vec(id, num_envs=N)`` builds a :class:`ControlledVectorEnv` for every fo_envs id (its
 ``vector_entry_point``; ``vectorization_mode="sync"`` or ``"async"`` still give Gymnasium's own).
 
-Why batches. Each env spends most of a step in Python (its controller, reward and observation), so
-a process per core is what runs N envs faster, and the cost of a process hop must be paid once per
-batch, not once per env. Measured on this project's 2-core machine (docs/benchmark.md, "Vector envs"):
-Gymnasium's ``AsyncVectorEnv`` (a process per env; 2 of them) ran at 0.52x one env's steps/s on the SCARA,
-about 1 ms of inter-process cost per env step. Threads in one process did not pay either: MuJoCo
-releases the GIL inside ``mj_step``, but a control period's physics is a short call (0.1-0.3 ms), and
-handing the GIL back and forth ate the overlap (16 envs' bare physics on 2 threads: 0.96-1.06x of
-one thread; whole env steps on 2 threads: 0.55x on the cable robot, 1.38x on the inertial axis).
+Why batches. Each env spends much of a step in Python (its controller, reward and observation): the
+scenario's batched class (``core.batched``) computes a batch's step for its N envs at once on numpy
+arrays, and the cost of a process hop, where there is one, is paid once per batch, not once per env.
 
-So the N envs are split into ``workers`` contiguous batches; batch 0 steps in this process and each
-other batch in a worker process, while the others work. Each batch is Gymnasium's ``SyncVectorEnv``
-of the env class itself (no ``gym.make`` checker wrappers: each env refuses ``step`` before ``reset``
-itself), with its infos built once per batch; the parent sends one message per worker per step, and
-a waiting process polls its pipe for ``SPIN_S`` before it sleeps. ``workers=1`` steps every env here.
+Two layouts, chosen per scenario (``BatchedScenario.in_one_process``; ``workers`` overrides it):
 
-Env i is the env ``gym.make`` builds, unwrapped, and is stepped by the same code, so it gives exactly
-the single env's trajectory for its seed (tests/core/test_vector.py). Seeds, ``reset_mask`` and
+* **One process, physics on threads.** MuJoCo releases the GIL inside ``mj_step``, so the envs' own
+  models step a control period on every core at once (``core.mjutil.PhysicsThreads``, one call a
+  batch step) while the batch's Python runs once. Where the physics is most of a step (the SCARA,
+  the 3-PUU, the 2R arm) or one model holds the batch (the inertial axis, the RRPR), this measured
+  faster than worker processes, which pay ~300 us a step to pickle and pipe the answers
+  (docs/benchmark.md, "Vector envs"). Threads around whole env steps did not pay (measured in session
+  6: 0.55x on the cable robot, whose Python runs at every physics step between short ``mj_step``
+  calls, and the GIL changes hands at each).
+* **A worker process per core**, for the scenarios whose Python runs at the physics rate (the vacuum
+  gripper's and the cable robot's force laws) or is most of a step (the ankle): the N envs are
+  split into ``workers`` contiguous batches; batch 0 steps in this process and each other batch in
+  a worker process, while the others work. The parent sends one message per worker per step, and a
+  waiting process polls its pipe for ``SPIN_S`` before it sleeps.
+
+Each batch is Gymnasium's ``SyncVectorEnv`` of the env class itself (no ``gym.make`` checker wrappers:
+each env refuses ``step`` before ``reset`` itself), with its infos built once per batch.
+
+Env i is the env ``gym.make`` builds, unwrapped, and gives exactly the single env's trajectory for its
+seed (tests/core/test_vector.py, tests/envs/test_<name>_batched.py). Seeds, ``reset_mask`` and
 autoreset follow Gymnasium's rules as ``SyncVectorEnv`` does: ``reset(seed=s)`` seeds env i with
 ``s + i``; ``autoreset_mode`` is ``"NextStep"`` (the default), ``"SameStep"`` or ``"Disabled"``
 (``gymnasium.vector.AutoresetMode``); infos are
@@ -328,10 +336,13 @@ class _RemoteBatch:
 class ControlledVectorEnv(VectorEnv):
     """``num_envs`` envs of ``env_class(**env_kwargs)`` in ``workers`` batches.
 
-    ``workers`` (default: ``core.parallel.default_jobs()``, the machine's cores, or 1 inside a
-    worker process so that pools never nest; at most ``num_envs``) counts this process:
-    batch 0 steps here while the ``workers - 1`` worker processes step the others; 1 steps every env
-    here. ``autoreset_mode`` is ``SyncVectorEnv``'s. ``context`` is the multiprocessing start method
+    ``workers`` counts this process: batch 0 steps here while the ``workers - 1`` worker processes
+    step the others; 1 steps every env here. Default: 1 when the scenario's batched class steps
+    faster in one process (``BatchedScenario.in_one_process``), else ``core.parallel.default_jobs()``
+    (the machine's cores, or 1 inside a worker process so that pools never nest), at most
+    ``num_envs``. Each batch's physics runs on ``threads = max(1, cores // workers)`` threads
+    (``core.mjutil.PhysicsThreads``; a batched class that steps its envs' models in one call uses
+    them). ``autoreset_mode`` is ``SyncVectorEnv``'s. ``context`` is the multiprocessing start method
     of the workers: None (the default) is the platform's, as for Gymnasium's ``AsyncVectorEnv``
     (``fork`` on Linux before Python 3.14); give ``"forkserver"`` or ``"spawn"`` from a process that
     runs threads (JAX, PyTorch), with the script's work under ``if __name__ == "__main__":`` as

@@ -37,6 +37,7 @@ Gymnasium's dict of arrays with ``_key`` masks, merged across batches.
 
 from __future__ import annotations
 
+import math
 import multiprocessing as mp
 import sys
 import time
@@ -223,6 +224,7 @@ def _worker(conn, env_class: type, n: int, env_kwargs: dict, autoreset_mode: str
         conn.send((False, _portable(exc)))
         conn.close()
         return
+    codec = StepCodec()
     try:
         while True:
             try:
@@ -230,12 +232,16 @@ def _worker(conn, env_class: type, n: int, env_kwargs: dict, autoreset_mode: str
                 command, args = conn.recv()
             except EOFError:  # the parent has gone
                 break
+            if command == "step" and len(args) == 3:  # the actions as bytes (_RemoteBatch.send)
+                dtype, shape, data = args
+                args = (np.frombuffer(bytearray(data), dtype=dtype).reshape(shape),)
             if command == "close":
                 venv.close()
                 conn.send((True, None))
                 break
             try:
-                conn.send((True, _handle(venv, command, args)))
+                answer = _handle(venv, command, args)
+                conn.send((True, codec.encode(answer) if command == "step" else answer))
             except Exception as exc:
                 conn.send((False, _portable(exc)))
     finally:
@@ -270,6 +276,63 @@ def _portable(exc: BaseException) -> BaseException:
         return RuntimeError("".join(traceback.format_exception_only(type(exc), exc)).strip())
 
 
+class StepCodec:
+    """A worker's answer to a usual step (obs, rewards, terminated, truncated and ``ColumnInfos``:
+    no env ended) through the pipe as the bytes of its arrays, each at an 8-byte offset of one
+    buffer, and its layout (the arrays' dtypes and shapes, the infos' key paths), sent only when it
+    differs from the last one sent. Pickling the answer itself cost 53-113 us a step on batches of
+    8 (the SCARA, the cable robot, the 2R arm: numpy's pickling of ~20 small arrays) and loading it
+    23-28 us; this costs a few us each way. Any other answer (an episode's end, an object leaf) is
+    pickled as it is. One codec per side of a pipe: ``encode`` in the worker, ``decode`` in the
+    parent, each keeping the layout in force."""
+
+    def __init__(self):
+        self.layout = None
+        self._slices: list = []  # the layout's arrays: (dtype, count, byte offset, shape) each
+
+    def encode(self, answer):
+        infos = answer[4] if isinstance(answer, tuple) and len(answer) == 5 else None
+        if not isinstance(infos, ColumnInfos):
+            return answer
+        arrays = [*answer[:4], *infos.arrays]
+        if any(a.dtype.hasobject for a in arrays):
+            return answer
+        layout = (infos.n, infos.paths, tuple((a.dtype.str, a.shape) for a in arrays))
+        chunks = []
+        for a in arrays:
+            b = a.tobytes()  # C order
+            chunks.append(b)
+            if len(b) % 8:
+                chunks.append(bytes(8 - len(b) % 8))
+        data = b"".join(chunks)
+        if layout == self.layout:
+            return _WIRE, None, data
+        self.layout = layout
+        return _WIRE, layout, data
+
+    def decode(self, message):
+        if not (isinstance(message, tuple) and len(message) == 3 and message[0] == _WIRE):
+            return message  # a step's answer of another kind (a 5-tuple), pickled as it was
+        _, layout, data = message
+        if layout is not None:
+            self.layout, self._slices, offset = layout, [], 0
+            for dtype, shape in layout[2]:
+                dtype = np.dtype(dtype)
+                count = math.prod(shape)
+                self._slices.append((dtype, count, offset, shape))
+                offset += -(-count * dtype.itemsize // 8) * 8
+        buffer = bytearray(data)  # writable arrays, as the pickled ones were
+        arrays = [np.frombuffer(buffer, dtype=dtype, count=count, offset=offset).reshape(shape)
+                  for dtype, count, offset, shape in self._slices]
+        infos = ColumnInfos.__new__(ColumnInfos)
+        infos.n, infos.paths, infos.arrays = self.layout[0], self.layout[1], arrays[4:]
+        return (*arrays[:4], infos)
+
+
+#: the mark of an answer in StepCodec's form (a string: it is the same after pickling)
+_WIRE = "fo_envs.vector.step"
+
+
 class _LocalBatch:
     """A batch in this process, with the remote batch's send/receive interface."""
 
@@ -298,6 +361,8 @@ class _RemoteBatch:
 
     def __init__(self, context, env_class, n, env_kwargs, autoreset_mode, threads, index: int):
         self.index = index
+        self.codec = StepCodec()
+        self._command = None  # the request the next answer is to
         self.conn, child = context.Pipe()
         self.process = context.Process(target=_worker,
                                        args=(child, env_class, n, env_kwargs, autoreset_mode, threads),
@@ -306,7 +371,11 @@ class _RemoteBatch:
         child.close()
 
     def send(self, command: str, *args) -> None:
+        if command == "step" and isinstance(args[0], np.ndarray) and not args[0].dtype.hasobject:
+            a = args[0]  # its bytes: pickling the array itself cost ~15 us more
+            args = (a.dtype.str, a.shape, a.tobytes())
         self.conn.send((command, args))
+        self._command = command
 
     def receive(self):
         try:
@@ -317,7 +386,7 @@ class _RemoteBatch:
                                f"(exit code {self.process.exitcode})") from None
         if not ok:
             raise value
-        return value
+        return self.codec.decode(value) if self._command == "step" else value
 
     def close(self) -> None:
         if self.process.is_alive():

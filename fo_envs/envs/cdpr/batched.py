@@ -100,6 +100,12 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.outside_dt = -self.outside_penalty * e0.control_dt  # -outside_penalty * dt
         self.slack_den = np.zeros(n, dtype=np.int64)  # n_substeps * the number of intact cables
         self.per_cable = np.zeros((3, n, 4))  # the reward's sums over the cables (_batch_reward_terms)
+        # each env's qpos, qvel, qfrc_applied and ctrl as memoryviews of MuJoCo's arrays: the law's
+        # loop reads and writes them per entry at every physics step (a Python float is stored as
+        # the same double; measured: 87-88 against 93-94 us per env step for the loop, 8 physics
+        # steps, against a numpy slice store of the lists)
+        self._memory = [(memoryview(e._state_views[0]), memoryview(e._state_views[1]),
+                         memoryview(e._input_views[1]), memoryview(e._ctrl)) for e in envs]
         super().__init__(envs)
 
     # ---- state ------------------------------------------------------------------------
@@ -209,20 +215,20 @@ class CableFailureRecoveryBatch(BatchedScenario):
         step = mujoco.mj_step
         history = []  # the forces of each env at each physics step, flat (one list converts faster)
         inputs = []  # each env's last ctrl and qfrc_applied
-        for env, tq in zip(self.envs, torque.tolist(), strict=True):
+        for env, tq, (qpos, qvel, qfrc, ctrl) in zip(self.envs, torque.tolist(), self._memory, strict=True):
             rob = env.robot
             queue = rob._queue + [tq] * n_sub
             rob._queue = queue[n_sub:]
-            qpos, qvel = env._state_views  # the views bound once (ControlledEnv._bind_data_views)
-            qfrc, ctrl, m, d = env._input_views[1], env._ctrl, env.mj_model, env.mj_data
+            m, d = env.mj_model, env.mj_data
             law = rob._forces_scalar
             crashed = rob.crashed
             for k in range(n_sub):
                 x, y, *theta = qpos.tolist()
                 vx, vy, *thetad = qvel.tolist()
                 f, gen = law(x, y, vx, vy, theta, thetad)
-                qfrc[:] = gen
-                ctrl[:] = queue[k]  # every step: MuJoCo zeroes ctrl when it resets a bad state
+                qfrc[0], qfrc[1], qfrc[2], qfrc[3], qfrc[4], qfrc[5] = gen
+                # every step: MuJoCo zeroes ctrl when it resets a bad state
+                ctrl[0], ctrl[1], ctrl[2], ctrl[3] = queue[k]
                 step(m, d)
                 if d.ncon > 0:
                     crashed = True

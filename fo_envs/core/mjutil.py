@@ -44,10 +44,10 @@ class PhysicsThreads:
     an env would then copy back (9 us an env). A ``ThreadPoolExecutor`` cost ~30 us more a call than
     the plain queues used here.
 
-    The pairs are split into ``threads`` contiguous parts of equal count; the helper threads step
-    theirs while this thread steps the first. ``threads=1`` is the plain loop. An error in a helper
-    (MuJoCo's ``FatalError``) is raised here once every part is done. One call at a time (a lock).
-    Safe across ``fork``: a child process gets fresh helpers when it first steps."""
+    This thread and the helpers take the pairs from one queue, each the next when it is free.
+    ``threads=1`` is the plain loop. An error (MuJoCo's ``FatalError``) stops the thread it is raised
+    in, the others step the rest, and it is raised here once they are done. One call at a time (a
+    lock). Safe across ``fork``: a child process gets fresh helpers when it first steps."""
 
     def __init__(self, threads: int = 1):
         if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
@@ -88,19 +88,19 @@ class PhysicsThreads:
         with self._lock:
             if self._helpers is None or self._pid != os.getpid():
                 self._start()
-            parts = min(self.threads, len(work))
-            size, extra = divmod(len(work), parts)
-            bounds = [0]
-            for p in range(parts):
-                bounds.append(bounds[-1] + size + (p < extra))
-            for p in range(1, parts):
-                self._helpers[p - 1][1].put(work[bounds[p]:bounds[p + 1]])
+            # one iterator for all threads: each takes the next pair when it is free (next() of a
+            # list iterator is atomic under the GIL), so a thread that starts late or runs slower
+            # takes fewer (a helper whose core was idle ran 20-60% slower for a while, measured)
+            shared = iter(work)
+            helpers = min(self.threads, len(work)) - 1
+            for _, inbox in self._helpers[:helpers]:
+                inbox.put(shared)
             error = None
             try:
-                _step_each(work[:bounds[1]])
+                _step_each(shared)
             except BaseException as exc:
                 error = exc
-            for _ in range(1, parts):  # every helper's answer, before raising
+            for _ in range(helpers):  # every helper's answer, before raising
                 answer = self._done.get()
                 error = error or answer
             if error is not None:

@@ -17,7 +17,8 @@ batch steps (each of its N envs runs ``steps`` steps, autoreset included, as the
 that caches per episode, e.g. the ankle's plans, is compared at the same point of its episodes)
 against one ``gym.make`` env over ``steps`` steps, in the same run:
 ``speedup = vector_env_steps_per_s / env_steps_per_s``, in the vector env's default layout and in
-the other one (one process with its physics on threads against a worker process per core).
+the other one (one process with its physics on threads against a worker process per core), in
+interleaved rounds (``--rounds``, default 3: medians).
 """
 
 from __future__ import annotations
@@ -61,10 +62,14 @@ def _time_vector(venv, batch_steps: int) -> float:
     return time.perf_counter() - t0
 
 
-def measure_vector(env_id: str = DEFAULT_ENV, num_envs: int = 16, steps: int = 3000) -> dict[str, float]:
+def measure_vector(env_id: str = DEFAULT_ENV, num_envs: int = 16, steps: int = 3000,
+                   rounds: int = 3) -> dict[str, float]:
     """Time the native vector env of ``num_envs`` against one env, ``steps`` env steps each, in its
     default layout and in the other one (a default of one process, its physics on threads, against
-    a worker process per core; a default of processes against one process); returns ``{"num_envs",
+    a worker process per core; a default of processes against one process), in ``rounds``
+    interleaved rounds (one env, the default layout, the other, again), each rate the median of
+    its rounds and each speedup the median of the rounds' own: this machine's speed drifts within
+    seconds, and a ratio of two rates timed apart drifts with it. Returns ``{"num_envs", "rounds",
     "batched", "workers", "threads", "env_steps_per_s", "vector_env_steps_per_s", "speedup",
     "other_workers", "other_threads", "other_env_steps_per_s", "speedup_other"}``: ``workers`` the
     processes (this one included), ``threads`` each one's physics threads (``core.vector``);
@@ -73,45 +78,54 @@ def measure_vector(env_id: str = DEFAULT_ENV, num_envs: int = 16, steps: int = 3
     steps = _check_steps(steps)
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 1:
+        raise ValueError(f"rounds must be an integer >= 1, got {rounds!r}")
     register_all()
+    warm = max(10, min(steps // 10, 200))
     env = gym.make(env_id, action_mode="residual")
+    venvs = []
     try:
         env.reset(seed=0)
-        _time_env(env, max(10, min(steps // 10, 200)))
+        _time_env(env, warm)
         env.reset(seed=0)
-        single_rate = steps / _time_env(env, steps)
+        default = gym.make_vec(env_id, num_envs=num_envs, action_mode="residual")
+        venvs.append(default)
+        layout = default.unwrapped
+        other_workers = min(default_jobs(), num_envs) if layout.workers == 1 else 1
+        venvs.append(gym.make_vec(env_id, num_envs=num_envs, action_mode="residual", workers=other_workers))
+        for venv in venvs:
+            venv.reset(seed=0)
+            _time_vector(venv, warm)  # the one env's warm-up
+            venv.reset(seed=0)
+        rates = {"single": [], "vector": [], "other": []}
+        for _ in range(rounds):
+            rates["single"].append(steps / _time_env(env, steps))
+            for key, venv in zip(("vector", "other"), venvs, strict=True):
+                rates[key].append(num_envs * steps / _time_vector(venv, steps))
+        other = venvs[1].unwrapped
+        row = {"num_envs": num_envs, "rounds": rounds, "batched": layout.batched is not None,
+               "workers": layout.workers, "threads": layout.threads, "other_workers": other.workers,
+               "other_threads": other.threads}
     finally:
         env.close()
-    row: dict = {"num_envs": num_envs, "env_steps_per_s": single_rate}
-    workers = None  # the default layout first, then the other one
-    for prefix in ("vector_", "other_"):
-        venv = gym.make_vec(env_id, num_envs=num_envs, action_mode="residual", workers=workers)
-        try:
-            layout = venv.unwrapped
-            batched, used = layout.batched is not None, (layout.workers, layout.threads)
-            venv.reset(seed=0)
-            _time_vector(venv, max(10, min(steps // 10, 200)))  # the one env's warm-up
-            venv.reset(seed=0)
-            rate = num_envs * steps / _time_vector(venv, steps)
-        finally:
+        for venv in venvs:
             venv.close()
-        if prefix == "vector_":
-            row.update(batched=batched, workers=used[0], threads=used[1], vector_env_steps_per_s=rate,
-                       speedup=rate / single_rate)
-            workers = min(default_jobs(), num_envs) if used[0] == 1 else 1
-        else:
-            row.update(other_workers=used[0], other_threads=used[1], other_env_steps_per_s=rate,
-                       speedup_other=rate / single_rate)
+    single = np.array(rates["single"])
+    row["env_steps_per_s"] = float(np.median(single))
+    for key, prefix, speedup in (("vector", "vector_", "speedup"), ("other", "other_", "speedup_other")):
+        row[f"{prefix}env_steps_per_s"] = float(np.median(rates[key]))
+        row[speedup] = float(np.median(np.array(rates[key]) / single))
     return row
 
 
-def run_vector(num_envs: int, steps: int = 3000, as_json: bool = False, env_ids=None) -> list[dict]:
+def run_vector(num_envs: int, steps: int = 3000, as_json: bool = False, env_ids=None,
+               rounds: int = 3) -> list[dict]:
     """``measure_vector`` for ``env_ids`` (default: every registered env) in one run; prints a table,
     or with ``as_json`` one JSON object per env and line (the table then on stderr)."""
     steps = _check_steps(steps)
     return _run_each(env_ids, as_json, f"{steps} steps of one env, then of {num_envs} in the native vector "
-                     "env (its default layout, then the other one)",
-                     lambda env_id: measure_vector(env_id, num_envs, steps),
+                     f"env (its default layout, then the other one), {rounds} interleaved rounds",
+                     lambda env_id: measure_vector(env_id, num_envs, steps, rounds),
                      lambda rows: format_vector_table(rows, steps))
 
 
@@ -123,8 +137,9 @@ def _layout(workers: int, threads: int) -> str:
 
 def format_vector_table(rows: list[dict], steps: int) -> str:
     """The Markdown table of ``run_vector``'s rows."""
+    rounds = rows[0]["rounds"] if rows else 1
     lines = [f"native vector env (gym.make_vec) against one gym.make env, {steps} steps of every env "
-             "(residual, zero action), one run:", "",
+             f"(residual, zero action), one run, medians of {rounds} interleaved rounds:", "",
              "| env | N | batched | one env steps/s | vector env steps/s (default layout) | speedup "
              "| other layout: steps/s | speedup |", "|---|---|---|---|---|---|---|---|"]
     lines += [f"| {r['env']} | {r['num_envs']} | {'yes' if r['batched'] else 'no'} "

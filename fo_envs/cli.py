@@ -9,7 +9,7 @@
     fo-envs train ENV_ID [--algo sac|td3|ppo|sbx_sac] [--recipe FILE] [--base NAME] [--steps N]
                  [--seed S | --seeds K ... [--jobs N]] [--out DIR]
     fo-envs reproduce (SCENARIO | --all) [--summary] [--jobs N] [--json] [--out DIR] [--quick]
-    fo-envs bench [ENV_ID | --all] [--steps N] [--vector N] [--json]
+    fo-envs bench [ENV_ID | --all] [--steps N] [--vector N [--rounds K]] [--json]
     fo-envs sweep CONFIG --out DIR [--backend local|ray] [--workers N] [--address ADDR]
                  [--search optuna --trials N]
 
@@ -224,8 +224,10 @@ def cmd_bench(args, parser) -> int:
     if args.vector is not None:
         if args.vector < 1:
             parser.error(f"--vector must be >= 1 (the number of envs), got {args.vector}")
+        if args.rounds < 1:
+            parser.error(f"--rounds must be >= 1, got {args.rounds}")
         bench.run_vector(args.vector, steps=args.steps, as_json=args.json,
-                         env_ids=None if args.all else [env_id])
+                         env_ids=None if args.all else [env_id], rounds=args.rounds)
     elif args.all:
         bench.run_all(steps=args.steps, as_json=args.json)
     else:
@@ -368,8 +370,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=3000, help="steps to time (default: %(default)s)")
     p.add_argument("--vector", type=int, default=None, metavar="N",
                    help="time the native vector env of N envs (gym.make_vec) against one env instead, "
-                        "in worker processes and in one process (with --all: every env; default: no "
+                        "in its default layout and the other one (one process with its physics on "
+                        "threads, a worker process per core; with --all: every env; default: no "
                         "vector env)")
+    p.add_argument("--rounds", type=int, default=3,
+                   help="with --vector: interleaved rounds of one env and the vector envs, medians "
+                        "(default: %(default)s)")
     p.add_argument("--json", action="store_true",
                    help='print one JSON object {"env_steps_per_s", "physics_only_steps_per_s", "ratio"} '
                         "instead of the text report")

@@ -67,22 +67,31 @@ def test_cli_refuses_an_env_id_with_all(capsys):
     assert "give an ENV_ID or --all, not both" in capsys.readouterr().err
 
 
-VECTOR_KEYS = {"env", "num_envs", "batched", "workers", "threads", "env_steps_per_s",
+VECTOR_KEYS = {"env", "num_envs", "rounds", "batched", "workers", "threads", "env_steps_per_s",
                "vector_env_steps_per_s",
                "speedup", "other_workers", "other_threads", "other_env_steps_per_s", "speedup_other"}
 
 
 def test_run_vector_rows_json_and_table(capsys):
-    rows = bench.run_vector(3, steps=6, as_json=True, env_ids=TWO)
+    rows = bench.run_vector(3, steps=6, as_json=True, env_ids=TWO, rounds=2)
     captured = capsys.readouterr()
     assert [json.loads(line) for line in captured.out.strip().splitlines()] == rows
     for row, env_id in zip(rows, TWO, strict=True):
         assert set(row) == VECTOR_KEYS and row["env"] == env_id and row["num_envs"] == 3
-        assert row["speedup"] == pytest.approx(row["vector_env_steps_per_s"] / row["env_steps_per_s"])
-        assert row["speedup_other"] == pytest.approx(row["other_env_steps_per_s"] / row["env_steps_per_s"])
+        assert row["rounds"] == 2
+        # the median of 2 rounds' ratios lies between them, the rates' medians too: both positive
+        assert row["speedup"] > 0 and row["speedup_other"] > 0
         # the other layout: one process if the default has workers, else a process per core
         assert (row["workers"] == 1) != (row["other_workers"] == 1) or os.cpu_count() == 1
     assert "| fo_envs/CableAnkleRehab-v0 | 3 |" in captured.err
+
+
+def test_one_round_speedup_is_the_ratio_of_its_rates():
+    row = bench.measure_vector("fo_envs/InertialAxis-v0", 2, 5, rounds=1)
+    assert row["speedup"] == pytest.approx(row["vector_env_steps_per_s"] / row["env_steps_per_s"])
+    assert row["speedup_other"] == pytest.approx(row["other_env_steps_per_s"] / row["env_steps_per_s"])
+    cores = min(os.cpu_count(), 2)  # the other layout: one process, or a process per core
+    assert (row["workers"], row["other_workers"]) in ((1, cores), (cores, 1))
 
 
 def test_cli_bench_vector(capsys):
@@ -92,3 +101,7 @@ def test_cli_bench_vector(capsys):
         main(["bench", "--vector", "0"])
     with pytest.raises(ValueError, match="num_envs must be an integer >= 1"):
         bench.measure_vector("fo_envs/InertialAxis-v0", 0, 4)
+    with pytest.raises(ValueError, match="rounds must be an integer >= 1"):
+        bench.measure_vector("fo_envs/InertialAxis-v0", 2, 4, rounds=0)
+    with pytest.raises(SystemExit):
+        main(["bench", "--vector", "2", "--rounds", "0"])

@@ -57,10 +57,11 @@ class PhysicsThreads:
         self._helpers: list | None = None  # (thread, its inbox) each, started at the first step
         self._pid = None
         self._done: queue.SimpleQueue = queue.SimpleQueue()
+        self._pending = 0  # the helpers' answers not yet taken (> 0 only after an interrupted call)
 
     def _start(self) -> None:
         self._helpers, self._pid = [], os.getpid()
-        self._done = queue.SimpleQueue()
+        self._done, self._pending = queue.SimpleQueue(), 0
         for k in range(1, self.threads):
             inbox: queue.SimpleQueue = queue.SimpleQueue()
             t = threading.Thread(target=self._serve, args=(inbox, self._done), daemon=True,
@@ -91,17 +92,21 @@ class PhysicsThreads:
             # one iterator for all threads: each takes the next pair when it is free (next() of a
             # list iterator is atomic under the GIL), so a thread that starts late or runs slower
             # takes fewer (a helper whose core was idle ran 20-60% slower for a while, measured)
+            while self._pending:  # a call interrupted (Ctrl-C) while its helpers worked: they finish first
+                self._done.get()
+                self._pending -= 1
             shared = iter(work)
-            helpers = min(self.threads, len(work)) - 1
-            for _, inbox in self._helpers[:helpers]:
+            for _, inbox in self._helpers[:min(self.threads, len(work)) - 1]:
                 inbox.put(shared)
+                self._pending += 1
             error = None
             try:
                 _step_each(shared)
             except BaseException as exc:
                 error = exc
-            for _ in range(helpers):  # every helper's answer, before raising
+            while self._pending:  # every helper's answer, before raising
                 answer = self._done.get()
+                self._pending -= 1
                 error = error or answer
             if error is not None:
                 raise error

@@ -70,6 +70,26 @@ def test_an_error_in_a_helper_is_raised_after_every_part():
         physics.close()
 
 
+def test_a_call_after_an_interrupted_one_takes_its_stale_answers_first():
+    envs = _models("fo_envs/InertialAxis-v0", 3)
+    work, plain = _copies(envs), _copies(envs)
+    physics = PhysicsThreads(2)
+    try:
+        physics.step(work)  # the helpers run
+        # as a Ctrl-C in the wait would leave it: a helper's answer (here an error) not yet taken
+        physics._done.put(RuntimeError("the interrupted call's"))
+        physics._pending = 1
+        physics.step(work)  # neither raises the stale error nor returns before its own helper
+        for m, d, nstep in plain:
+            mujoco.mj_step(m, d, nstep)
+            mujoco.mj_step(m, d, nstep)
+        for (_, a, _), (_, b, _) in zip(work, plain, strict=True):
+            assert np.array_equal(a.qpos, b.qpos) and a.time == b.time
+        assert physics._pending == 0
+    finally:
+        physics.close()
+
+
 def _step_in_child(physics, work, queue):
     physics.step(work)
     queue.put(work[0][1].time)

@@ -64,11 +64,22 @@ class EpisodeMetrics:
         self._t: list[float] = []
         self._e: list[np.ndarray] = []
         self._u: list[np.ndarray] = []
+        self._arrays: tuple | None = None  # arrays()'s, until a sample changes
 
     def add(self, t: float, error, effort) -> None:
         self._t.append(float(t))
         self._e.append(np.array(error, dtype=float))
         self._u.append(np.array(effort, dtype=float))
+        self._arrays = None
+
+    def extend(self, t, errors, efforts) -> None:
+        """Append these samples (arrays of shape (k,), (k, n_err), (k, n_eff)): what k calls of ``add``
+        with their rows would hold, at a fraction of the cost (a batched env gives an episode's
+        samples back at once: 1,400 ``add`` calls cost the 3-PUU ~4 ms an env)."""
+        self._t.extend(np.asarray(t, dtype=float).tolist())
+        self._e.extend(np.array(errors, dtype=float))
+        self._u.extend(np.array(efforts, dtype=float))
+        self._arrays = None
 
     def load(self, t, errors, efforts) -> None:
         """Replace the samples by these (arrays of shape (N,), (N, n_err), (N, n_eff)): what N calls
@@ -76,17 +87,26 @@ class EpisodeMetrics:
         self._t = np.asarray(t, dtype=float).tolist()
         self._e = [np.array(row, dtype=float) for row in errors]
         self._u = [np.array(row, dtype=float) for row in efforts]
+        self._arrays = None
 
     @property
     def n_samples(self) -> int:
         return len(self._t)
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(t, errors, efforts) as arrays of shape (N,), (N, n_err), (N, n_eff)."""
-        ne, nu = len(self.error_names), len(self.effort_names)
-        if not self._t:
-            return np.zeros(0), np.zeros((0, ne)), np.zeros((0, nu))
-        return np.array(self._t), np.array(self._e), np.array(self._u)
+        """(t, errors, efforts) as arrays of shape (N,), (N, n_err), (N, n_eff), read-only: made once
+        until a sample is added (an episode's last step asked for them 5 times, 3 ms of its 4.9 ms on
+        the 3-PUU's 1,400 samples)."""
+        if self._arrays is None:
+            ne, nu = len(self.error_names), len(self.effort_names)
+            if not self._t:
+                arrays = (np.zeros(0), np.zeros((0, ne)), np.zeros((0, nu)))
+            else:
+                arrays = (np.array(self._t), np.array(self._e), np.array(self._u))
+            for a in arrays:
+                a.flags.writeable = False
+            self._arrays = arrays
+        return self._arrays
 
     def summary(
         self,

@@ -83,3 +83,34 @@ def test_settling_time():
     e2 = e.copy()
     e2[80:] = 1.0
     assert settling_time(t, e2, 0.0, 0.05, t_end=0.75) == pytest.approx(0.30, abs=0.011)
+
+
+def test_arrays_are_made_once_per_sample_set_and_read_only():
+    m = EpisodeMetrics(0.1, ("x",), ("u",))
+    m.add(0.0, [1.0], [2.0])
+    first = m.arrays()
+    assert m.arrays() is first  # the same arrays until a sample changes
+    assert not any(a.flags.writeable for a in first)
+    m.add(0.1, [3.0], [4.0])
+    t, e, u = m.arrays()
+    assert t.tolist() == [0.0, 0.1] and e.tolist() == [[1.0], [3.0]] and u.tolist() == [[2.0], [4.0]]
+    m.load(np.array([0.0]), np.array([[5.0]]), np.array([[6.0]]))
+    assert m.arrays()[1].tolist() == [[5.0]]
+    m.reset()
+    assert [a.shape for a in m.arrays()] == [(0,), (0, 1), (0, 1)]
+
+
+def test_extend_holds_what_the_adds_would():
+    rng = np.random.default_rng(0)
+    t, e, u = np.arange(5) * 0.1, rng.normal(size=(5, 2)), rng.normal(size=(5, 3))
+    one, many = EpisodeMetrics(0.1, "xy", "abc"), EpisodeMetrics(0.1, "xy", "abc")
+    one.add(-0.1, [9.0, 9.0], [8.0, 8.0, 8.0])
+    many.add(-0.1, [9.0, 9.0], [8.0, 8.0, 8.0])
+    for row in range(5):
+        one.add(t[row], e[row], u[row])
+    first = many.arrays()
+    many.extend(t, e, u)
+    assert many.arrays() is not first and many.n_samples == one.n_samples == 6
+    for a, b in zip(one.arrays(), many.arrays(), strict=True):
+        assert a.dtype == b.dtype and np.array_equal(a, b)
+    assert one.summary() == many.summary()

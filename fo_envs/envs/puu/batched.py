@@ -159,6 +159,7 @@ class PuuContactBatch(BatchedScenario):
         #: one entry per batch step: (t, error, effort net of tau_g, platform, contact force), (N,)/(N, 3)
         self.log: list[tuple] = []
         self.synced = np.zeros(n, dtype=np.int64)  # env i's metrics hold the log's entries before this
+        self._columns_key, self._columns = None, []  # _log_columns's, for the key (start, end)
         super().__init__(envs)
 
     # ---- state ------------------------------------------------------------------------
@@ -189,11 +190,22 @@ class PuuContactBatch(BatchedScenario):
         env.truth = PuuTruth(t=float(self.truth_t[i]), error=row(self.error), platform=row(self.platform),
                              contact_force=row(self.contact_force),
                              limit_exceeded=bool(self.limit_exceeded[i]))
-        for t, error, effort, platform, force in self.log[self.synced[i]:]:  # _scenario_record's samples
-            env.metrics.add(t[i], error[i], effort[i])
-            env.platform_trace.append(platform[i].copy())
-            env.contact_force_trace.append(force[i].copy())
+        start = int(self.synced[i])
+        if start < len(self.log):  # _scenario_record's samples since the env last held them
+            t, error, effort, platform, force = self._log_columns(start)
+            env.metrics.extend(t[:, i], error[:, i], effort[:, i])
+            env.platform_trace.extend(platform[:, i].copy())  # each row its own sample
+            env.contact_force_trace.extend(force[:, i].copy())
         self.synced[i] = len(self.log)
+
+    def _log_columns(self, start: int) -> list[np.ndarray]:
+        """The log's entries from ``start`` on, each field stacked over them: t (k, N), then (k, N, 3)
+        each; made once for every env that scatters them (an episode's end scatters all N)."""
+        key = (start, len(self.log))
+        if self._columns_key != key:
+            self._columns = [np.array(column) for column in zip(*self.log[start:], strict=True)]
+            self._columns_key = key
+        return self._columns
 
     # ---- the hooks ----------------------------------------------------------------------
     def _batch_record(self, act, t):

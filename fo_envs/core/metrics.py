@@ -85,8 +85,8 @@ class EpisodeMetrics:
         """Replace the samples by these (arrays of shape (N,), (N, n_err), (N, n_eff)): what N calls
         of ``add`` with their rows would hold (the batched envs keep their samples in arrays)."""
         self._t = np.asarray(t, dtype=float).tolist()
-        self._e = [np.array(row, dtype=float) for row in errors]
-        self._u = [np.array(row, dtype=float) for row in efforts]
+        self._e = list(np.array(errors, dtype=float))  # its rows (of one copy)
+        self._u = list(np.array(efforts, dtype=float))
         self._arrays = None
 
     @property

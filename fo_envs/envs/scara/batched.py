@@ -185,8 +185,8 @@ class ScaraTrackingBatch(BatchedScenario):
         # the samples recorded since the env last held them (EpisodeMetrics.add's rows), else all
         k, m, synced = int(self.step_count[i]), env.metrics, self._synced[i]
         if synced is not None and synced[0] is m and m.n_samples == synced[1] <= k:
-            for j in range(synced[1], k):
-                m.add(j * self.control_dt, self.rec_e[j, i], self.rec_u[j, i])
+            j = np.arange(synced[1], k)
+            m.extend(j * self.control_dt, self.rec_e[synced[1]:k, i], self.rec_u[synced[1]:k, i])
         else:
             m.load(np.arange(k) * self.control_dt, self.rec_e[:k, i], self.rec_u[:k, i])
         self._synced[i] = (m, k)

@@ -39,12 +39,12 @@ class PhysicsThreads:
     own models at once: each pair is stepped by exactly the call a single env makes, on its own data,
     so every env keeps its bits (only which core computes it changes). Measured on this project's
     2-core machine (docs/benchmark.md, "Vector envs"): the control period of 16 SCARA models took
-    727-799 us on 2 threads against 1,409-1,454 us on one (16 3-PUU models: 2,117-2,129 us against
-    ~4,700 us); MuJoCo's own ``mujoco.batch.Batch`` took 700 us but steps copies of the data, which
-    an env would then copy back (9 us an env). A ``ThreadPoolExecutor`` cost ~30 us more a call than
-    the plain queues used here.
+    727-799 us on 2 threads against 1,409-1,454 us on one (the 16 3-PUU models of a vector env:
+    2,793-3,552 us against 5,016 us); MuJoCo's own ``mujoco.batch.Batch`` took 700 us for the SCARA's
+    but steps copies of the data, which an env would then copy back (9 us an env). A
+    ``ThreadPoolExecutor`` cost ~30 us more a call than the plain queues used here.
 
-    This thread and the helpers take the pairs from one queue, each the next when it is free.
+    This thread and the helpers take the pairs from one shared iterator, each the next when it is free.
     ``threads=1`` is the plain loop. An error (MuJoCo's ``FatalError``) stops the thread it is raised
     in, the others step the rest, and it is raised here once they are done. One call at a time (a
     lock). Safe across ``fork``: a child process gets fresh helpers when it first steps."""

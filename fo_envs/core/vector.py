@@ -232,9 +232,8 @@ def _worker(conn, env_class: type, n: int, env_kwargs: dict, autoreset_mode: str
                 command, args = conn.recv()
             except EOFError:  # the parent has gone
                 break
-            if command == "step" and len(args) == 3:  # the actions as bytes (_RemoteBatch.send)
-                dtype, shape, data = args
-                args = (np.frombuffer(bytearray(data), dtype=dtype).reshape(shape),)
+            if command == "step":
+                args = StepCodec.unpack_actions(args)
             if command == "close":
                 venv.close()
                 conn.send((True, None))
@@ -284,7 +283,24 @@ class StepCodec:
     8 (the SCARA, the cable robot, the 2R arm: numpy's pickling of ~20 small arrays) and loading it
     23-28 us; this costs a few us each way. Any other answer (an episode's end, an object leaf) is
     pickled as it is. One codec per side of a pipe: ``encode`` in the worker, ``decode`` in the
-    parent, each keeping the layout in force."""
+    parent, each keeping the layout in force. The other way, ``pack_actions`` / ``unpack_actions``
+    send a step's actions as their bytes (pickling the array itself cost ~15 us more)."""
+
+    @staticmethod
+    def pack_actions(args: tuple) -> tuple:
+        """A step request's arguments, ``(actions,)``, as (dtype, shape, bytes) when they are numbers."""
+        a = args[0]
+        if isinstance(a, np.ndarray) and not a.dtype.hasobject:
+            return a.dtype.str, a.shape, a.tobytes()
+        return args
+
+    @staticmethod
+    def unpack_actions(args: tuple) -> tuple:
+        """``pack_actions``'s inverse: ``(actions,)``, a writable array."""
+        if len(args) != 3:
+            return args
+        dtype, shape, data = args
+        return (np.frombuffer(bytearray(data), dtype=dtype).reshape(shape),)
 
     def __init__(self):
         self.layout = None
@@ -371,9 +387,8 @@ class _RemoteBatch:
         child.close()
 
     def send(self, command: str, *args) -> None:
-        if command == "step" and isinstance(args[0], np.ndarray) and not args[0].dtype.hasobject:
-            a = args[0]  # its bytes: pickling the array itself cost ~15 us more
-            args = (a.dtype.str, a.shape, a.tobytes())
+        if command == "step":
+            args = StepCodec.pack_actions(args)
         self.conn.send((command, args))
         self._command = command
 

@@ -69,3 +69,14 @@ def test_other_answers_pass_as_they_are():
     obj[4].arrays[0] = np.array([None, 1, "x"], dtype=object)
     assert codec.encode(obj) is obj  # an object leaf is pickled
     assert codec.decode(ending) is ending
+
+
+def test_actions_travel_as_their_bytes():
+    a = np.random.default_rng(0).normal(size=(3, 2)).astype(np.float32)
+    packed = StepCodec.pack_actions((a,))
+    assert isinstance(packed[2], bytes)
+    (back,) = StepCodec.unpack_actions(pickle.loads(pickle.dumps(packed)))
+    assert back.dtype == a.dtype and back.shape == a.shape and np.array_equal(back, a)
+    assert back.flags.writeable
+    objects = (np.array([None, 1], dtype=object),)
+    assert StepCodec.pack_actions(objects) is objects and StepCodec.unpack_actions(objects) is objects

@@ -6,8 +6,9 @@ single env, is Python's cost of calls, small arrays and dicts around some 150 fl
 measurement, the reference, the two loops' filters, the command, J_c (eq. 4), the gravity
 compensation and ``solve_2x2``, the reward terms and the observation. In a batch of 8 (16 envs on
 2 cores) a numpy call costs about 1 us whatever its length and a float operation 0.04 us, so this
-class does that arithmetic in floats, env by env, in the loop the physics needs anyway (the base's
-``_batch_advance``, its checks kept), with no call, array or dict per env: the same operations in
+class does that arithmetic in floats, env by env, in one loop after the physics (which steps every
+env's own model in one call on the batch's physics threads, ``core.mjutil.PhysicsThreads``; the base's
+checks kept), with no call, array or dict per env: the same operations in
 the same order as the env's hooks (the comments name them), so the same bits. Its results leave the
 loop as one array of rows (the applied command and the torques, the classical command, the reward
 terms and their sum, the cost terms and theirs, the contact force, the raw observation).

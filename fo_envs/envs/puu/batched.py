@@ -3,7 +3,8 @@
 The array forms of ``PuuContactEnv``'s hooks and of the ``PuuRobot`` / ``CartesianImpedanceController``
 functions they call, each the same arithmetic in the same order (the comments name the function).
 Each env keeps its own MuJoCo model and data (the closed chain's weld equalities and the surface's
-contacts make one combined model differ from N models): the batch steps each with ``mj_step``.
+contacts make one combined model differ from N models): the batch steps each with ``mj_step``, all
+in one call on its physics threads (``core.mjutil.PhysicsThreads``).
 
 The linear algebra is one NumPy call for the N envs where that call is the env's own call per env:
 ``lstsq`` (the forward kinematics' 2 x 3 system) and ``inv`` (J_p^-1) are gufuncs that call LAPACK

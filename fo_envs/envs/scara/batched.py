@@ -3,8 +3,9 @@
 The array forms of ``ScaraTrackingEnv``'s hooks, each the same arithmetic in the same order (the
 comments name the hook). Each env keeps its own MuJoCo model and data: the arm's four-bar is closed
 by an equality constraint, whose solver is not bit-identical once several arms share one model, so
-``_batch_advance`` steps each env's own (``n_substeps`` RK4 steps) and makes the base's checks. The
-rest is numpy on arrays of N:
+``_batch_advance`` steps each env's own (``n_substeps`` RK4 steps), all in one call on the batch's
+physics threads (``core.mjutil.PhysicsThreads``), and makes the base's checks. The rest is numpy on
+arrays of N:
 
 * the set point (``GoReturnSetpoint.__call__``): its scalar part (the segment, the set point's own
   ``profile``) per env in Python floats, the vectors on arrays; one call for all when every env has

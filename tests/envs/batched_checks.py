@@ -42,11 +42,16 @@ def run_equal(native, sync, n_steps: int, seed: int, low: float = -1.5, high: fl
     """Reset both with ``seed``, then ``n_steps`` steps of the same random actions in [low, high)
     (beyond [-1, 1]: clipped, and the actuators at their limits), every field equal; the native
     steps' results."""
-    rng = np.random.default_rng(seed)
     a, ai = native.reset(seed=seed)
     b, bi = sync.reset(seed=seed)
     bits_equal(a, b, "reset")
     _assert_infos_equal(ai, bi)
+    return steps_equal(native, sync, n_steps, np.random.default_rng(seed), low, high, infos)
+
+
+def steps_equal(native, sync, n_steps: int, rng, low: float = -1.0, high: float = 1.0, infos=None):
+    """``n_steps`` steps of both, on from where they are, with the same actions drawn from ``rng`` in
+    [low, high), each ``step_equal``; the native steps' results."""
     return [step_equal(native, sync, rng.uniform(low, high, native.action_space.shape).astype(np.float32),
                        f"step {k}", infos) for k in range(n_steps)]
 

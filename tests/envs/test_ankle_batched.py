@@ -25,6 +25,7 @@ from tests.envs.batched_checks import (
     check_fallback,
     run_equal_ends,
     step_equal,
+    steps_equal,
     vector_and_sync,
 )
 
@@ -166,12 +167,10 @@ def test_state_seen_between_steps_and_set_attr(case):
         for venv in (native, sync):
             venv.set_attr("effort_weight", [0.5, 1.0, 2.0])
             venv.set_attr("extra_patient_moment", [np.zeros(3), np.array([0.0, 0.3, 0.0]), np.zeros(3)])
-        rng = np.random.default_rng(9)
-        for k in range(40):  # through an episode's end, from the changed state
-            act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
-            step_equal(native, sync, act, f"step {k}")
-            if k == 11:
-                _assert_state_equal(native, sync)
+        rng = np.random.default_rng(9)  # through an episode's end, from the changed state
+        steps_equal(native, sync, 12, rng)
+        _assert_state_equal(native, sync)
+        steps_equal(native, sync, 28, rng)
     finally:
         native.close()
         sync.close()

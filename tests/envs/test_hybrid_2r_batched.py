@@ -16,6 +16,7 @@ from tests.envs.batched_checks import (
     check_fallback,
     run_equal_ends,
     step_equal,
+    steps_equal,
     vector_and_sync,
 )
 
@@ -152,13 +153,9 @@ def test_state_seen_between_steps_and_set_attr(case):
             native.set_attr(name, values)
             sync.set_attr(name, values)
         rng = np.random.default_rng(9)
-        for k in range(60):  # on from the changed state; the state again after more steps
-            act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
-            step_equal(native, sync, act, f"step {k}")
+        steps_equal(native, sync, 60, rng)  # on from the changed state; the state again after more steps
         _assert_same_state(native, sync)
-        for k in range(40):  # through the episode's end
-            act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
-            step_equal(native, sync, act, f"step {k}")
+        steps_equal(native, sync, 40, rng)  # through the episode's end
     finally:
         native.close()
         sync.close()

@@ -20,7 +20,7 @@ from tests.core.test_vector import _assert_infos_equal
 from tests.envs.batched_checks import (
     check_fallback,
     run_equal_ends,
-    step_equal,
+    steps_equal,
     vector_and_sync,
 )
 
@@ -101,10 +101,7 @@ def test_state_seen_between_steps_and_set_attr():
                 np.testing.assert_array_equal(p, q)
         native.set_attr("effort_weight", [0.5, 1.0, 2.0])
         sync.set_attr("effort_weight", [0.5, 1.0, 2.0])
-        rng = np.random.default_rng(9)
-        for k in range(120):  # through the episode's end, from the changed state
-            act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
-            step_equal(native, sync, act, f"step {k}")
+        steps_equal(native, sync, 120, np.random.default_rng(9))  # through the episode's end, from the change
     finally:
         native.close()
         sync.close()

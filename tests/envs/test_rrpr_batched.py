@@ -20,7 +20,7 @@ from tests.core.test_vector import _assert_infos_equal
 from tests.envs.batched_checks import (
     check_fallback,
     run_equal_ends,
-    step_equal,
+    steps_equal,
     vector_and_sync,
 )
 
@@ -166,10 +166,7 @@ def test_state_seen_between_steps_and_set_attr():
         for name, values in (("effort_weight", [0.5, 1.0, 2.0]), ("max_tracking_error", [0.01, 0.2, 0.013])):
             native.set_attr(name, values)
             sync.set_attr(name, values)
-        rng = np.random.default_rng(9)
-        for k in range(80):  # from the changed state, through episode ends
-            act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
-            step_equal(native, sync, act, f"step {k}")
+        steps_equal(native, sync, 80, np.random.default_rng(9))  # from the changed state, past episode ends
     finally:
         native.close()
         sync.close()

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Set up a fresh machine for fo-envs: headless-rendering libraries, a virtualenv in .venv,
 # the CPU build of PyTorch (pinned first, so no CUDA build is pulled), then the project with
-# its train, dev and optional-engine extras (tensorboard, video, ray, zoo, jax), so that their tests run.
+# its train, dev and optional-engine extras (tensorboard, video, ray, zoo, jax, jit), so that their tests run.
 # Sourced by scripts/main.sh and scripts/test.sh; safe to run again (it skips what is there).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -26,5 +26,5 @@ if ! python -c 'import torch, sys; sys.exit(0 if torch.__version__.startswith("2
   pip install -q torch==2.13.0
 fi
 # -c constraints.txt: the exact versions the published results were made with (see that file)
-pip install -q -c constraints.txt -e '.[train,dev,tensorboard,video,ray,zoo,jax]'
+pip install -q -c constraints.txt -e '.[train,dev,tensorboard,video,ray,zoo,jax,jit]'
 export MUJOCO_GL=${MUJOCO_GL:-egl}

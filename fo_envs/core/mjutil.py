@@ -76,32 +76,37 @@ class PhysicsThreads:
             if work is None:
                 return
             try:
-                _step_each(work)
+                _each(*work)
                 done.put(None)
             except BaseException as exc:  # raised by the caller
                 done.put(exc)
 
     def step(self, work: list[tuple[mujoco.MjModel, mujoco.MjData, int]]) -> None:
         """``mujoco.mj_step(model, data, nstep)`` for each (model, data, nstep) of ``work``."""
-        if self.threads == 1 or len(work) < 2:
-            _step_each(work)
+        self.map(_step_one, work)
+
+    def map(self, fn, items: list) -> None:
+        """``fn(item)`` for each of ``items`` (a list), on the threads: ``fn`` pays only where it
+        releases the GIL (``mj_step``, a ``jit`` kernel). Its return values are dropped."""
+        if self.threads == 1 or len(items) < 2:
+            _each(fn, items)
             return
         with self._lock:
             if self._helpers is None or self._pid != os.getpid():
                 self._start()
-            # one iterator for all threads: each takes the next pair when it is free (next() of a
+            # one iterator for all threads: each takes the next item when it is free (next() of a
             # list iterator is atomic under the GIL), so a thread that starts late or runs slower
             # takes fewer (a helper whose core was idle ran 20-60% slower for a while, measured)
             while self._pending:  # a call interrupted (Ctrl-C) while its helpers worked: they finish first
                 self._done.get()
                 self._pending -= 1
-            shared = iter(work)
-            for _, inbox in self._helpers[:min(self.threads, len(work)) - 1]:
-                inbox.put(shared)
+            shared = iter(items)
+            for _, inbox in self._helpers[:min(self.threads, len(items)) - 1]:
+                inbox.put((fn, shared))
                 self._pending += 1
             error = None
             try:
-                _step_each(shared)
+                _each(fn, shared)
             except BaseException as exc:
                 error = exc
             while self._pending:  # every helper's answer, before raising
@@ -122,7 +127,10 @@ class PhysicsThreads:
             self._helpers = None
 
 
-def _step_each(work) -> None:
-    step = mujoco.mj_step
-    for model, data, nstep in work:
-        step(model, data, nstep)  # (nstep positional: pybind11's cheaper call)
+def _each(fn, items) -> None:
+    for item in items:
+        fn(item)
+
+
+def _step_one(work, step=mujoco.mj_step) -> None:
+    step(work[0], work[1], work[2])  # (nstep positional: pybind11's cheaper call)

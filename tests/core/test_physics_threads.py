@@ -117,3 +117,23 @@ def test_a_forked_child_gets_its_own_helpers():
 def test_refuses_a_bad_thread_count(bad):
     with pytest.raises(ValueError, match="threads must be an integer >= 1"):
         PhysicsThreads(bad)
+
+
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_map_calls_fn_once_for_each_item(threads):
+    """``map``: every item once, whichever thread takes it. An error stops its thread and is raised
+    when the others are done (one thread: the plain loop, which stops there)."""
+    seen = []
+    physics = PhysicsThreads(threads)
+    physics.map(seen.append, list(range(40)))  # list.append is atomic under the GIL
+    assert sorted(seen) == list(range(40))
+
+    def fail_on_7(item):
+        if item == 7:
+            raise ValueError("item 7")
+        seen.append(item)
+    seen.clear()
+    with pytest.raises(ValueError, match="item 7"):
+        physics.map(fail_on_7, list(range(20)))
+    assert sorted(seen) == (list(range(7)) if threads == 1 else [i for i in range(20) if i != 7])
+    physics.close()

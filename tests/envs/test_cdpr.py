@@ -1,13 +1,16 @@
 """The planar cable robot: cable law (eqs. 6-10), drivetrain (eq. 11), workspace, env cases."""
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
 import fo_envs  # noqa: F401
 from fo_envs.controllers.cable_statics import GRAVITY, structure_matrix
+from fo_envs.core import jit
+from fo_envs.envs.cdpr import model as cdpr_model
 from fo_envs.envs.cdpr.env import CableFailureRecoveryEnv
-from fo_envs.envs.cdpr.model import CableRobot, CdprParams, cable_force, cable_stiffness
+from fo_envs.envs.cdpr.model import CableRobot, CdprParams, cable_force, cable_forces, cable_stiffness
 from fo_envs.envs.cdpr.workspace import static_workspace
 
 P = CdprParams()
@@ -37,6 +40,14 @@ def test_stiffness_from_total_length():
     assert cable_stiffness(P, 0.5) == pytest.approx(2 * cable_stiffness(P, 1.0))
 
 
+def _scalar_law(rob, r, rd, th, thd):
+    """``cable_forces`` on plain floats (the Python path): (forces, generalized forces)."""
+    f, gen = [0.0] * 4, [0.0] * 6
+    q, v = [*map(float, r), *map(float, th)], [*map(float, rd), *map(float, thd)]
+    cable_forces(q, v, rob._cables, rob._r_d, rob._damping, rob._kc, rob._may_push, f, gen)
+    return f, gen
+
+
 def test_scalar_hot_path_equals_vectorized_law():
     rob = CableRobot()
     rng = np.random.default_rng(1)
@@ -46,7 +57,7 @@ def test_scalar_hot_path_equals_vectorized_law():
         th = rng.uniform(-20, 20, 4)
         thd = rng.uniform(-50, 50, 4)
         f_vec, v, _ = rob.cable_state(r, rd, th, thd)
-        f_sc, gen = rob._forces_scalar(r[0], r[1], rd[0], rd[1], list(th), list(thd))
+        f_sc, gen = _scalar_law(rob, r, rd, th, thd)
         np.testing.assert_allclose(f_sc, f_vec, rtol=1e-12, atol=1e-9)
         np.testing.assert_allclose(gen[:2], v @ f_vec, rtol=1e-12, atol=1e-9)
         np.testing.assert_allclose(gen[2:], f_vec * P.r_drum, rtol=1e-12, atol=1e-12)
@@ -76,8 +87,66 @@ def test_damper_may_push_option_is_the_only_difference():
     f_push = push.cable_state(r, np.zeros(2), th, thd)[0]
     assert f_ref[3] == 0.0 and f_push[3] < 0.0
     np.testing.assert_allclose(f_ref[:3], f_push[:3])
-    f_sc = push._forces_scalar(r[0], r[1], 0.0, 0.0, list(th), list(thd))[0]
+    f_sc = _scalar_law(push, r, (0.0, 0.0), th, thd)[0]
     np.testing.assert_allclose(f_sc, f_push, rtol=1e-12)
+
+
+needs_jit = pytest.mark.skipif(not jit.ENABLED, reason=f"the compiled path is off: {jit.REASON}")
+
+
+@needs_jit
+@pytest.mark.parametrize("params", [CdprParams(), CdprParams(damper_may_push=True)],
+                         ids=["paper", "pushing damper"])
+def test_compiled_law_is_the_python_law_bit_for_bit(params):
+    rob = CableRobot(params)
+    rob.break_cable(2)
+    rng = np.random.default_rng(4)
+    for _ in range(300):
+        q = np.concatenate([rng.uniform([-0.45, 0.05], [0.45, 0.95]), rng.uniform(-20, 20, 4)])
+        v = np.concatenate([rng.uniform(-2, 2, 2), rng.uniform(-50, 50, 4)])
+        f, gen = np.zeros(4), np.zeros(6)
+        cdpr_model._cable_forces(q, v, rob.law_rows, *rob.law_consts, rob._may_push, f, gen)
+        f_py, gen_py = _scalar_law(rob, q[:2], v[:2], q[2:], v[2:])
+        np.testing.assert_array_equal(f, f_py)
+        np.testing.assert_array_equal(gen, gen_py)
+
+
+def _robot_state(rob, out):
+    d = rob.data
+    return [d.qpos.copy(), d.qvel.copy(), d.act.copy(), d.ctrl.copy(), d.qfrc_applied.copy(), d.time,
+            rob.forces.copy(), [w.number for w in d.warning], *out]
+
+
+@needs_jit
+@pytest.mark.parametrize("case", ["hold, then a break", "crash", "pushing damper", "bad state"])
+def test_compiled_advance_is_the_python_advance_bit_for_bit(case, monkeypatch):
+    """``CableRobot.advance`` in ``_advance_kernel`` and in plain Python: the same state, forces, peaks,
+    slack counts, crash flag and MuJoCo warnings after every control step."""
+    params = CdprParams(damper_may_push=case == "pushing damper")
+    robots = [CableRobot(params), CableRobot(params)]
+    rng = np.random.default_rng(7)
+    torques = rng.uniform(0.1, 1.5, (120, 4))
+    if case == "crash":  # the bottom cables wind in hard, the top ones not at all: into the ground
+        torques = np.tile([0.0, 0.0, 2.2, 2.2], (120, 1))
+    for rob in robots:
+        rob.set_state((0.0, 0.3) if case == "crash" else rob.start, torque=torques[0])
+    crashed = []
+    for k, tq in enumerate(torques):
+        states = []
+        for compiled, rob in zip((True, False), robots, strict=True):
+            if case == "hold, then a break" and k == 40:
+                rob.break_cable(1)
+            if case == "bad state" and k == 60:
+                rob.data.qvel[2] = 1e12  # MuJoCo warns and resets the data
+            monkeypatch.setattr(jit, "ENABLED", compiled)
+            states.append(_robot_state(rob, rob.advance(tq, 8)))
+        for a, b in zip(*states, strict=True):
+            np.testing.assert_array_equal(a, b)
+        crashed.append(states[0][-1])
+    if case == "crash":
+        assert any(crashed) and not crashed[0]
+    if case == "bad state":
+        assert robots[0].data.warning[mujoco.mjtWarning.mjWARN_BADQVEL].number == 1
 
 
 def test_drive_pt1_and_dead_time():

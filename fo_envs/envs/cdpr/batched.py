@@ -36,8 +36,14 @@ import numpy as np
 
 from fo_envs.controllers.cable_statics import GRAVITY
 from fo_envs.controllers.nmpc import _box, _qp_constants
+from fo_envs.core import jit
 from fo_envs.core.batched import BatchedScenario
 from fo_envs.core.controlled_env import MJ_MAXVAL
+from fo_envs.envs.cdpr.model import _advance_kernel, cable_forces
+
+#: the chunks of envs a thread takes, on average, in ``_advance_compiled``: more balance the threads'
+#: loads, fewer cost less in calls (each kernel call ~10 us with the GIL held)
+CHUNKS_PER_THREAD = 4
 
 
 class CableFailureRecoveryBatch(BatchedScenario):
@@ -106,6 +112,16 @@ class CableFailureRecoveryBatch(BatchedScenario):
         # steps, against a numpy slice store of the lists)
         self._memory = [(memoryview(e._state_views[0]), memoryview(e._state_views[1]),
                          memoryview(e._input_views[1]), memoryview(e._ctrl)) for e in envs]
+        # the compiled kernel's (jit.ENABLED): each env's addresses, law rows and constants, its outputs
+        m = e0.robot.m
+        self.k_addr = jit.addresses(envs) if jit.ENABLED else None
+        self.k_rows = np.zeros((n, m, 5))  # CableRobot.law_rows, set in _robot_flags
+        self.k_consts = np.stack([e.robot.law_consts for e in envs])
+        self.k_may_push = np.array([e.robot._may_push for e in envs])
+        self.k_peak, self.k_last, self.inputs = np.zeros((n, m)), np.zeros((n, m)), np.zeros((n, 2 * m + 2))
+        n_warn = len(e0.mj_data.warning)
+        self.warnings_before, self.warned = np.zeros((n, n_warn), dtype=np.int32), np.zeros(n, dtype=bool)
+        self.pending = np.zeros((n, e0.robot.n_dead, m))  # the dead-time queue (_queue_steps)
         super().__init__(envs)
 
     # ---- state ------------------------------------------------------------------------
@@ -129,6 +145,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.measured[i] = env.measured_position
         self.qpos[i], self.qvel[i] = env.mj_data.qpos, env.mj_data.qvel
         self.forces[i], self.peak[i], self.slack[i] = rob.forces, env.peak_forces, env.slack_steps
+        self.pending[i] = np.reshape(rob._queue, self.pending[i].shape)
         if not self.apd_each:
             at, pinv = env.apd._structure(np.asarray(env.r_des, dtype=float))  # the APD's own cache
             self.at[i], self.pinv[i] = at, pinv
@@ -147,12 +164,14 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.break_at[i] = np.inf if rob.any_broken else self.t_break_eps[i]  # the break test's threshold
         self.slack_den[i] = self.sub * sum(not b for b in rob.broken.tolist())
         self.alive_f[i] = rob._alive
+        self.k_rows[i] = rob.law_rows
 
     def _scatter(self, i):
         env = self.envs[i]
         env.measured_position = self.measured[i].copy()
         env.peak_forces, env.slack_steps = self.peak[i].copy(), self.slack[i].copy()
         env.robot.forces = self.forces[i].copy()
+        env.robot._queue = self.pending[i].tolist()
         k = int(self.step_count[i])
         env.metrics.load(np.arange(k) * self.control_dt, self.rec_v[i, :k], self.rec_u[i, :k])
 
@@ -173,28 +192,30 @@ class CableFailureRecoveryBatch(BatchedScenario):
         at every physics step, then the env's own ``mj_step``), the crash time, the log row; the
         base's divergence checks per env."""
         self._batch_record(act, None)
-        torque = act * self.r_d  # u * r_drum
-        before = [e._warning_number.tolist() for e in self.envs]
-        self._advance_scalar(torque)
+        queue = self._queue_steps(act * self.r_d)  # u * r_drum
+        if jit.ENABLED:
+            self._advance_compiled(queue)
+        else:
+            self._advance_scalar(queue)
         t1 = self.step_count * self.control_dt + self.control_dt  # t0 + control_dt
         q, v = self.qpos, self.qvel
-        for i, env in enumerate(self.envs):
-            q[i], v[i] = env._state_views
         # ControlledEnv._state_fine's shortcut for the N envs: a state and inputs (ctrl, qfrc_applied
         # as the last physics step set them, xfrc_applied never set) finite and within MuJoCo's bound
         # leave ``_state_problem`` nothing to find; the others are checked by it, as the env does
         fine = (np.isfinite(q).all(axis=1) & np.isfinite(v).all(axis=1)
                 & (np.abs(self.inputs) <= MJ_MAXVAL).all(axis=1) & self.xfrc_zero)
         problems = {}
-        self.any_crashed = False
-        for i, env in enumerate(self.envs):
-            crashed = self.crashed[i] = env.robot.crashed
-            self.any_crashed |= crashed
-            if crashed and not math.isfinite(env.crash_time):
-                env.crash_time = float(t1[i])
+        self.any_crashed = bool(self.crashed.any())
+        # the envs with something to look at: a crash (its time, once), a MuJoCo warning, a state to check
+        for i in np.flatnonzero(self.crashed | self.warned | ~fine).tolist():
+            env = self.envs[i]
+            if self.crashed[i]:
+                env.robot.crashed = True
+                if not math.isfinite(env.crash_time):
+                    env.crash_time = float(t1[i])
             cause = None
-            if env._warning_number.tolist() != before[i]:
-                cause = env._warning_problem(np.array(before[i])[env._DIVERGENCE_WARNINGS])
+            if self.warned[i]:
+                cause = env._warning_problem(self.warnings_before[i][env._DIVERGENCE_WARNINGS])
             if cause is None and not fine[i]:
                 cause = env._state_problem()
             if cause is not None:
@@ -206,37 +227,64 @@ class CableFailureRecoveryBatch(BatchedScenario):
             env._log.append(row)
         return problems
 
-    def _advance_scalar(self, torque):
-        """``CableRobot.advance`` of every env in the env's own plain floats: its dead-time queue, then
-        at each physics step the robot's own law (``_forces_scalar``), ``qfrc_applied``, ``ctrl`` and
-        the env's ``mj_step``. The peak forces and slack counts over the steps are then taken on an
-        array of the forces (``_peak_and_slack``)."""
-        n_sub = self.sub
+    def _queue_steps(self, torque):
+        """``CableRobot.advance``'s dead-time queue for the N envs: the torque each physics step of
+        this control step drives (N, steps, cables), the older torques first; what is left waits in
+        ``pending`` (``_scatter`` gives it back as the robot's ``_queue``)."""
+        full = np.concatenate([self.pending, np.repeat(torque[:, None], self.sub, axis=1)], axis=1)
+        self.pending = full[:, self.sub:]
+        return full[:, :self.sub]
+
+    def _advance_scalar(self, queue):
+        """``CableRobot.advance`` of every env in plain floats (without ``jit``): at each physics step
+        the cable law (``cable_forces``, the robot's own constants), ``qfrc_applied``, ``ctrl`` and the
+        env's ``mj_step``; the peak forces and slack counts over the steps are then taken on an array
+        of the forces (``_peak_and_slack``)."""
+        n_sub, m = self.sub, self.broken.shape[1]
         step = mujoco.mj_step
         history = []  # the forces of each env at each physics step, flat (one list converts faster)
         inputs = []  # each env's last ctrl and qfrc_applied
-        for env, tq, (qpos, qvel, qfrc, ctrl) in zip(self.envs, torque.tolist(), self._memory, strict=True):
+        before = [e._warning_number.tolist() for e in self.envs]
+        for i, (env, steps, (qpos, qvel, qfrc, ctrl)) in enumerate(
+                zip(self.envs, queue.tolist(), self._memory, strict=True)):
             rob = env.robot
-            queue = rob._queue + [tq] * n_sub
-            rob._queue = queue[n_sub:]
-            m, d = env.mj_model, env.mj_data
-            law = rob._forces_scalar
-            crashed = rob.crashed
+            md, d = env.mj_model, env.mj_data
+            cables, r_d, damping, kc, may_push = rob._cables, rob._r_d, rob._damping, rob._kc, rob._may_push
+            crashed = False
+            gen = [0.0] * (2 + m)
             for k in range(n_sub):
-                x, y, *theta = qpos.tolist()
-                vx, vy, *thetad = qvel.tolist()
-                f, gen = law(x, y, vx, vy, theta, thetad)
+                f = [0.0] * m
+                cable_forces(qpos.tolist(), qvel.tolist(), cables, r_d, damping, kc, may_push, f, gen)
                 qfrc[0], qfrc[1], qfrc[2], qfrc[3], qfrc[4], qfrc[5] = gen
                 # every step: MuJoCo zeroes ctrl when it resets a bad state
-                ctrl[0], ctrl[1], ctrl[2], ctrl[3] = queue[k]
-                step(m, d)
+                ctrl[0], ctrl[1], ctrl[2], ctrl[3] = steps[k]
+                step(md, d)
                 if d.ncon > 0:
                     crashed = True
                 history += f
-            rob.crashed = crashed
-            inputs.append(queue[n_sub - 1] + gen)
+            self.crashed[i] |= crashed
+            inputs.append(steps[n_sub - 1] + gen)
+            self.qpos[i], self.qvel[i] = env._state_views
         self._peak_and_slack(np.array(history).reshape(self.n, n_sub, -1))
         self.inputs = np.array(inputs)
+        self.warnings_before = np.array(before)
+        self.warned = (np.array([e._warning_number for e in self.envs]) != self.warnings_before).any(axis=1)
+
+    def _advance_compiled(self, queue):
+        """The envs' physics steps in ``_advance_kernel``, on the batch's threads (``self.physics``):
+        it holds no GIL, so each thread runs the kernel of its next chunk of envs. The kernel writes
+        the batch's arrays: the state, the peaks, slack counts and last forces, the inputs, the crash
+        flags and MuJoCo's warning counts before the step."""
+        slack = np.zeros(self.slack.shape, dtype=np.int64)
+        out = (self.k_peak, slack, self.k_last, self.inputs, self.crashed, self.qpos, self.qvel,
+               self.warnings_before, self.warned)
+        args = (self.k_addr, self.k_rows, self.k_consts, self.k_may_push, queue)
+
+        def run(chunk):
+            _advance_kernel(*(a[chunk] for a in args), *(o[chunk] for o in out))
+        size = -(-self.n // (CHUNKS_PER_THREAD * self.physics.threads))
+        self.physics.map(run, [slice(j, j + size) for j in range(0, self.n, size)])
+        self.peak, self.slack, self.forces = self.k_peak.copy(), slack * self.alive_f, self.k_last.copy()
 
     def _peak_and_slack(self, f):
         """From the forces ``f`` (N, physics steps, cables): ``CableRobot.advance``'s peak force and

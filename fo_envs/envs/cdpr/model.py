@@ -31,6 +31,7 @@ import mujoco
 import numpy as np
 
 from fo_envs.controllers.cable_statics import GRAVITY, cable_vectors
+from fo_envs.core import jit
 
 PLATFORM_RADIUS = 0.02  # m, the collision sphere (the paper's platform is a point, P = 0)
 FRAME = (-0.5, 0.5, 0.0, 1.0)  # x_min, x_max, y_min (the ground), y_max (m): the anchors' box
@@ -136,6 +137,93 @@ def build_xml(p: CdprParams, sim: SimParams) -> str:
 """
 
 
+def cable_forces(q, v, cables, r_d, damping, kc, may_push, forces, gen) -> None:
+    """Eqs. 6-10 at one physics step in scalar arithmetic, the 16 kHz hot path (NumPy's per-call
+    overhead on 4-vectors costs more than the arithmetic). ``q``, ``v``: qpos and qvel ([x, y, theta_1,
+    ...]); ``cables``: per cable (b_x, b_y, l_0, l_d, alive); ``kc``: f_b / 0.058. Writes the forces
+    ``forces[i]`` (N) and the generalized forces ``gen`` = [F_x, F_y, f_1 r_d, ..., f_m r_d].
+
+    Written once for both paths: plain Python calls it on lists (``CableRobot.advance``), and Numba
+    compiles this very function into the kernel (``_advance_kernel``)."""
+    x, y, vx, vy = q[0], q[1], v[0], v[1]
+    fx = 0.0
+    fy = 0.0
+    for i in range(len(forces)):
+        c = cables[i]
+        bx, by, l0, ld, alive = c[0], c[1], c[2], c[3], c[4]
+        lx = bx - x
+        ly = by - y
+        length = sqrt(lx * lx + ly * ly)
+        ux = lx / length
+        uy = ly / length
+        l_tot = q[2 + i] * r_d + l0  # eq. 7
+        dl = length + ld - l_tot  # eq. 9
+        f = 0.0
+        if dl > 0.0 and alive:
+            f = kc / l_tot * dl + damping * (-(ux * vx + uy * vy) - v[2 + i] * r_d)  # eqs. 6, 8, 10
+            if f < 0.0 and not may_push:  # the damper may not push (eq. 6)
+                f = 0.0
+        fx += f * ux
+        fy += f * uy
+        forces[i] = f
+        gen[2 + i] = f * r_d
+    gen[0] = fx
+    gen[1] = fy
+
+
+_cable_forces = jit.njit(cable_forces)  # the compiled law (the function itself without Numba)
+
+
+@jit.njit
+def _advance_kernel(addr, cables, consts, may_push, queue,
+                    peak, slack, last, inputs, crashed, qpos_out, qvel_out, warnings_before, warned) -> None:
+    """``CableRobot.advance``'s physics steps for each env e of ``addr`` (``jit.data_addresses``, its
+    ``law_rows``, ``law_consts`` and damper_may_push in ``cables[e]``, ``consts[e]``, ``may_push[e]``), in
+    machine code: at each physics step k the cable law (``cable_forces``), ``qfrc_applied``, ``ctrl``
+    = ``queue[e, k]``, MuJoCo's ``mj_step`` and the crash test; the peak force and slack count per cable
+    in ``advance``'s loop. Writes, per env: ``peak``, ``slack``, the last forces ``last``, the last inputs
+    ``inputs`` ([ctrl, qfrc_applied] as written), ``crashed`` (set, never cleared), the state after the
+    steps (``qpos_out``, ``qvel_out``), MuJoCo's warning counts before them and whether one changed."""
+    n_env, n_sub, m = queue.shape
+    n_warn = warnings_before.shape[1]
+    for e in range(n_env):
+        a = addr[e]
+        r_d, damping, kc = consts[e, 0], consts[e, 1], consts[e, 2]
+        qpos, qvel = jit.carray(jit.as_f64(a[2]), 2 + m), jit.carray(jit.as_f64(a[3]), 2 + m)
+        qfrc, ctrl = jit.carray(jit.as_f64(a[4]), 2 + m), jit.carray(jit.as_f64(a[5]), m)
+        ncon = jit.carray(jit.as_i32(a[6]), 1)
+        warning = jit.carray(jit.as_i32(a[7]), n_warn * jit.WARNING_STRIDE)
+        for j in range(n_warn):
+            warnings_before[e, j] = warning[j * jit.WARNING_STRIDE]
+        f = last[e]
+        for i in range(m):
+            peak[e, i] = 0.0
+            slack[e, i] = 0
+        for k in range(n_sub):
+            _cable_forces(qpos, qvel, cables[e], r_d, damping, kc, may_push[e], f, qfrc)
+            for i in range(m):
+                ctrl[i] = queue[e, k, i]  # every step: MuJoCo zeroes ctrl when it resets a bad state
+                if f[i] > peak[e, i]:
+                    peak[e, i] = f[i]
+                elif f[i] <= 0.0:
+                    slack[e, i] += 1
+            if k == n_sub - 1:  # what this step writes (a reset of a bad state zeroes MuJoCo's copies)
+                for i in range(m):
+                    inputs[e, i] = ctrl[i]
+                for i in range(2 + m):
+                    inputs[e, m + i] = qfrc[i]
+            jit.mj_step(jit.as_void(a[0]), jit.as_void(a[1]))
+            if ncon[0] > 0:
+                crashed[e] = True
+        for i in range(2 + m):
+            qpos_out[e, i] = qpos[i]
+            qvel_out[e, i] = qvel[i]
+        warned[e] = False
+        for j in range(n_warn):
+            if warning[j * jit.WARNING_STRIDE] != warnings_before[e, j]:
+                warned[e] = True
+
+
 class CableRobot:
     """MuJoCo wrapper of the planar CDPR, with the cable law and named accessors.
 
@@ -171,6 +259,7 @@ class CableRobot:
         self._alive = np.ones(self.m)
         self._pack()
         self._queue = [[0.0] * self.m] * self.n_dead
+        self._kernel_addr = None  # jit.data_addresses of model and data (made again for a copy's)
         self.forces = np.zeros(self.m)
         self.crashed = False
 
@@ -202,31 +291,6 @@ class CableRobot:
         f = cable_force(cable_stiffness(p, l_tot), dl, dl_rate, p.damping, p.damper_may_push) * self._alive
         return f, v, dl
 
-    def _forces_scalar(self, x, y, vx, vy, theta, thetad):
-        """The same law as ``cable_state`` in plain floats (the 16 kHz hot path: NumPy's
-        per-call overhead on 4-vectors costs more than the arithmetic). Returns the forces
-        and the generalized forces [F_x, F_y, f_1 r_d, ..., f_m r_d]."""
-        r_d, damping, kc, may_push = self._r_d, self._damping, self._kc, self._may_push
-        fx = fy = 0.0
-        forces = []
-        torques = []
-        for i, (bx, by, l0, ld, alive) in enumerate(self._cables):
-            lx, ly = bx - x, by - y
-            length = sqrt(lx * lx + ly * ly)
-            ux, uy = lx / length, ly / length
-            l_tot = theta[i] * r_d + l0  # eq. 7
-            dl = length + ld - l_tot  # eq. 9
-            f = 0.0
-            if dl > 0.0 and alive:
-                f = kc / l_tot * dl + damping * (-(ux * vx + uy * vy) - thetad[i] * r_d)  # eqs. 6, 8, 10
-                if f < 0.0 and not may_push:  # the damper may not push (eq. 6)
-                    f = 0.0
-            fx += f * ux
-            fy += f * uy
-            forces.append(f)
-            torques.append(f * r_d)
-        return forces, [fx, fy, *torques]
-
     def break_cable(self, i: int) -> None:
         if not 0 <= i < self.m:
             raise ValueError(f"cable index must be in 0..{self.m - 1}, got {i}")
@@ -243,13 +307,17 @@ class CableRobot:
         self._pack()
 
     def _pack(self) -> None:
-        """Per-cable constants as plain floats for ``_forces_scalar``."""
+        """Per-cable constants for ``cable_forces``: plain floats for the Python path, arrays for the
+        kernel (``law_rows`` (m, 5), ``law_consts`` [r_d, d, f_b / 0.058])."""
         p = self.params
         self._r_d, self._damping = float(p.r_drum), float(p.damping)
         self._kc = float(p.f_break / p.stretch_at_break)
         self._may_push = bool(p.damper_may_push)
         cols = zip(self.anchors[0], self.anchors[1], self.l0, self.l_d, self._alive > 0, strict=True)
         self._cables = [(float(bx), float(by), float(l0), float(ld), bool(a)) for bx, by, l0, ld, a in cols]
+        self.law_rows = np.array(self._cables, dtype=float)
+        self.law_consts = np.array([self._r_d, self._damping, self._kc])
+        self._may_push_row = np.array([self._may_push])
 
     # ---- state -------------------------------------------------------------------
     def position(self) -> np.ndarray:
@@ -296,22 +364,24 @@ class CableRobot:
         """``n`` physics steps with ``torque`` (N m) entering the dead-time queue now.
 
         Returns (peak cable force per cable over the steps, number of steps each cable was
-        slack (force 0 while intact), crashed). Crash: the platform touched the frame.
+        slack (force 0 while intact), crashed). Crash: the platform touched the frame. With
+        ``jit.ENABLED`` the steps run in ``_advance_kernel`` (the same bits: tests/envs/test_cdpr.py).
         """
-        m, d, model = self.m, self.data, self.model
         torque = [float(t) for t in torque]
         queue = self._queue + [torque] * n
         self._queue = queue[n:]
+        if jit.ENABLED:
+            return self._advance_compiled(queue[:n])
+        m, d, model = self.m, self.data, self.model
         qpos, qvel, qfrc, ctrl = d.qpos, d.qvel, d.qfrc_applied, d.ctrl
         peak = [0.0] * m
         slack = [0] * m
         crashed = self.crashed
-        step, law = mujoco.mj_step, self._forces_scalar
-        f = None
+        step, law = mujoco.mj_step, cable_forces
+        cables, r_d, damping, kc, may_push = self._cables, self._r_d, self._damping, self._kc, self._may_push
+        f, gen = [0.0] * m, [0.0] * (2 + m)
         for k in range(n):
-            x, y, *theta = qpos.tolist()
-            vx, vy, *thetad = qvel.tolist()
-            f, gen = law(x, y, vx, vy, theta, thetad)
+            law(qpos.tolist(), qvel.tolist(), cables, r_d, damping, kc, may_push, f, gen)
             qfrc[:] = gen
             ctrl[:] = queue[k]  # every step: MuJoCo zeroes ctrl when it resets a bad state
             for i, fi in enumerate(f):
@@ -325,6 +395,24 @@ class CableRobot:
         self.forces = np.array(f)
         self.crashed = crashed
         return np.array(peak), np.array(slack) * self._alive, crashed
+
+    def _advance_compiled(self, queue):
+        addr = self._kernel_addr
+        if addr is None or addr[0, 1] != self.data._address or addr[0, 0] != self.model._address:
+            addr = self._kernel_addr = np.array([jit.data_addresses(self.model, self.data)], dtype=np.int64)
+            m, nq, n_warn = self.m, self.model.nq, len(self.data.warning)
+            self._kernel_out = (np.zeros((1, m)), np.zeros((1, m), dtype=np.int64), np.zeros((1, m)),
+                                np.zeros((1, 2 * m + 2)), np.zeros(1, dtype=bool), np.zeros((1, nq)),
+                                np.zeros((1, nq)), np.zeros((1, n_warn), dtype=np.int32),
+                                np.zeros(1, dtype=bool))
+        out = self._kernel_out
+        peak, slack, last, _, crashed = out[:5]
+        crashed[0] = self.crashed
+        _advance_kernel(addr, self.law_rows[None], self.law_consts[None], self._may_push_row,
+                        np.array([queue], dtype=float), *out)
+        self.forces = last[0].copy()
+        self.crashed = bool(crashed[0])
+        return peak[0].copy(), slack[0] * self._alive, self.crashed
 
     def static_state(self, r, forces) -> np.ndarray:
         """Drum angles at which the cables, at rest with the platform at ``r``, carry ``forces``

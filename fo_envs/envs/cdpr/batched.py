@@ -42,8 +42,8 @@ from fo_envs.core.controlled_env import MJ_MAXVAL
 from fo_envs.envs.cdpr.model import _advance_kernel, cable_forces
 
 #: the chunks of envs a thread takes, on average, in ``_advance_compiled``: more balance the threads'
-#: loads, fewer cost less in calls (each kernel call ~10 us with the GIL held)
-CHUNKS_PER_THREAD = 4
+#: loads, fewer cost less in calls (each call holds the GIL for a few us)
+CHUNKS_PER_THREAD = 2
 
 
 class CableFailureRecoveryBatch(BatchedScenario):
@@ -276,14 +276,12 @@ class CableFailureRecoveryBatch(BatchedScenario):
         the batch's arrays: the state, the peaks, slack counts and last forces, the inputs, the crash
         flags and MuJoCo's warning counts before the step."""
         slack = np.zeros(self.slack.shape, dtype=np.int64)
-        out = (self.k_peak, slack, self.k_last, self.inputs, self.crashed, self.qpos, self.qvel,
-               self.warnings_before, self.warned)
-        args = (self.k_addr, self.k_rows, self.k_consts, self.k_may_push, queue)
-
-        def run(chunk):
-            _advance_kernel(*(a[chunk] for a in args), *(o[chunk] for o in out))
-        size = -(-self.n // (CHUNKS_PER_THREAD * self.physics.threads))
-        self.physics.map(run, [slice(j, j + size) for j in range(0, self.n, size)])
+        args = (self.k_addr, self.k_rows, self.k_consts, self.k_may_push, queue, self.k_peak, slack,
+                self.k_last, self.inputs, self.crashed, self.qpos, self.qvel, self.warnings_before,
+                self.warned)
+        n = self.n
+        size = -(-n // (CHUNKS_PER_THREAD * self.physics.threads))
+        self.physics.map(lambda lo: _advance_kernel(lo, min(lo + size, n), *args), list(range(0, n, size)))
         self.peak, self.slack, self.forces = self.k_peak.copy(), slack * self.alive_f, self.k_last.copy()
 
     def _peak_and_slack(self, f):

@@ -175,18 +175,20 @@ _cable_forces = jit.njit(cable_forces)  # the compiled law (the function itself 
 
 
 @jit.njit
-def _advance_kernel(addr, cables, consts, may_push, queue,
+def _advance_kernel(lo, hi, addr, cables, consts, may_push, queue,
                     peak, slack, last, inputs, crashed, qpos_out, qvel_out, warnings_before, warned) -> None:
-    """``CableRobot.advance``'s physics steps for each env e of ``addr`` (``jit.data_addresses``, its
-    ``law_rows``, ``law_consts`` and damper_may_push in ``cables[e]``, ``consts[e]``, ``may_push[e]``), in
-    machine code: at each physics step k the cable law (``cable_forces``), ``qfrc_applied``, ``ctrl``
-    = ``queue[e, k]``, MuJoCo's ``mj_step`` and the crash test; the peak force and slack count per cable
-    in ``advance``'s loop. Writes, per env: ``peak``, ``slack``, the last forces ``last``, the last inputs
-    ``inputs`` ([ctrl, qfrc_applied] as written), ``crashed`` (set, never cleared), the state after the
-    steps (``qpos_out``, ``qvel_out``), MuJoCo's warning counts before them and whether one changed."""
-    n_env, n_sub, m = queue.shape
+    """``CableRobot.advance``'s physics steps for each env e in lo..hi-1 of ``addr``
+    (``jit.data_addresses``; its ``law_rows``, ``law_consts`` and damper_may_push in ``cables[e]``,
+    ``consts[e]``, ``may_push[e]``), in machine code: at each physics step k the cable law
+    (``cable_forces``), ``qfrc_applied``, ``ctrl`` = ``queue[e, k]``, MuJoCo's ``mj_step`` and the crash
+    test; the peak force and slack count per cable in ``advance``'s loop.
+
+    Writes, per env: ``peak``, ``slack``, the last forces ``last``, the last inputs ``inputs``
+    ([ctrl, qfrc_applied] as written), ``crashed`` (set, never cleared), the state after the steps
+    (``qpos_out``, ``qvel_out``), MuJoCo's warning counts before them and whether one changed."""
+    _, n_sub, m = queue.shape
     n_warn = warnings_before.shape[1]
-    for e in range(n_env):
+    for e in range(lo, hi):
         a = addr[e]
         r_d, damping, kc = consts[e, 0], consts[e, 1], consts[e, 2]
         qpos, qvel = jit.carray(jit.as_f64(a[2]), 2 + m), jit.carray(jit.as_f64(a[3]), 2 + m)
@@ -408,7 +410,7 @@ class CableRobot:
         out = self._kernel_out
         peak, slack, last, _, crashed = out[:5]
         crashed[0] = self.crashed
-        _advance_kernel(addr, self.law_rows[None], self.law_consts[None], self._may_push_row,
+        _advance_kernel(0, 1, addr, self.law_rows[None], self.law_consts[None], self._may_push_row,
                         np.array([queue], dtype=float), *out)
         self.forces = last[0].copy()
         self.crashed = bool(crashed[0])

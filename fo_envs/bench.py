@@ -135,11 +135,17 @@ def _layout(workers: int, threads: int) -> str:
     return text + (f" x {threads} threads" if threads > 1 else "")
 
 
+def _compiled() -> str:
+    """Whether the compiled laws run (``core.jit``): the cable robot's speed depends on it."""
+    from fo_envs.core import jit
+    return "compiled laws (fo_envs.core.jit): " + ("on" if jit.ENABLED else f"off, {jit.REASON}")
+
+
 def format_vector_table(rows: list[dict], steps: int) -> str:
     """The Markdown table of ``run_vector``'s rows."""
     rounds = rows[0]["rounds"] if rows else 1
     lines = [f"native vector env (gym.make_vec) against one gym.make env, {steps} steps of every env "
-             f"(residual, zero action), one run, medians of {rounds} interleaved rounds:", "",
+             f"(residual, zero action), one run, medians of {rounds} interleaved rounds; {_compiled()}:", "",
              "| env | N | batched | one env steps/s | vector env steps/s (default layout) | speedup "
              "| other layout: steps/s | speedup |", "|---|---|---|---|---|---|---|---|"]
     lines += [f"| {r['env']} | {r['num_envs']} | {'yes' if r['batched'] else 'no'} "
@@ -243,7 +249,7 @@ def _run_each(env_ids, as_json: bool, what: str, measure_row, table) -> list[dic
 def format_table(rows: list[dict], steps: int) -> str:
     """The Markdown table of ``run_all``'s rows."""
     lines = [f"env steps/s (residual, zero action) against bare mj_step(nstep=substeps) of the env's own "
-             f"model, {steps} steps each, one run:", "",
+             f"model, {steps} steps each, one run; {_compiled()}:", "",
              "| env | env steps/s | bare physics steps/s | ratio | substeps |", "|---|---|---|---|---|"]
     lines += [f"| {r['env']} | {r['env_steps_per_s']:,.0f} | {r['physics_only_steps_per_s']:,.0f} | "
               f"{r['ratio']:.3f} | {r['substeps']} |" for r in rows]

@@ -44,7 +44,9 @@ class PhysicsThreads:
     but steps copies of the data, which an env would then copy back (9 us an env). A
     ``ThreadPoolExecutor`` cost ~30 us more a call than the plain queues used here.
 
-    This thread and the helpers take the pairs from one shared iterator, each the next when it is free.
+    ``map(fn, items)`` runs any ``fn`` that releases the GIL the same way (a ``core.jit`` kernel: the
+    cable robot's law and physics steps). This thread and the helpers take the pairs (items) from one
+    shared iterator, each the next when it is free.
     ``threads=1`` is the plain loop. An error (MuJoCo's ``FatalError``) stops the thread it is raised
     in, the others step the rest, and it is raised here once they are done. One call at a time (a
     lock). Safe across ``fork``: a child process gets fresh helpers when it first steps."""

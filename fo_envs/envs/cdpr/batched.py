@@ -6,14 +6,17 @@ comments name the hook). What stays per env:
 * MuJoCo: each env keeps its model and data (the drums' dry friction is a constraint, and a crash a
   contact: one combined model would not step each env bit for bit). The physics is
   ``_advance_physics``'s: the cable law at every physics step, then ``mj_step`` of the env's own model.
-  The law is each env's own, in plain floats (``CableRobot._forces_scalar``, called by
-  ``_advance_scalar``): NumPy's ~45 calls per physics step for a law on arrays of N cost ~1 us each
-  whatever N, more than 8 envs' plain-float laws (~3 us each; measured per env step, 150 against
-  185 us at 8 envs, even at 16-24 envs, NumPy's ahead only from ~32).
-  It gives the bits of ``CableRobot.advance`` (tests/envs/test_cdpr_batched.py).
-* The robot's dead-time queue, broken cables and crash flag, ``crash_time``, the episode log, the
-  NMPC's memory and its solve times are kept on the env objects, as the env keeps them; a cable's
-  break is the env's own calls. The paper's NMPC (n_p = 1, DAQP) builds its QP on arrays (``_nmpc``,
+  The law is each env's own (``cable_forces`` with the robot's constants). With ``jit.ENABLED`` the
+  envs' physics steps run in the robot's compiled kernel (``_advance_kernel``), chunks of envs on the
+  batch's physics threads, as it holds no GIL (``_advance_compiled``). Without it they run in plain
+  floats env by env (``_advance_scalar``): NumPy's ~45 calls per physics step for a law on arrays of N
+  cost ~1 us each whatever N, more than 8 envs' plain-float laws (~3 us each; measured per env step,
+  150 against 185 us at 8 envs, even at 16-24 envs, NumPy's ahead only from ~32). Both give the bits
+  of ``CableRobot.advance`` (tests/envs/test_cdpr_batched.py).
+* The robot's broken cables, ``crash_time``, the episode log, the NMPC's memory and its solve times
+  are kept on the env objects, as the env keeps them; a cable's break is the env's own calls. The
+  dead-time queue and the crash flags are the batch's arrays (``_scatter`` gives them back). The
+  paper's NMPC (n_p = 1, DAQP) builds its QP on arrays (``_nmpc``,
   stacked ``matmul`` of each env's own-shaped matrices), then each env's QP is DAQP's own solve; the
   other NMPC settings (SLSQP, a longer horizon) call each env's ``EmergencyNmpc.command``.
 * The APD (``AugmentedPD.command``) is element-wise on arrays of N, its two matrix products as stacked

@@ -180,7 +180,8 @@ def test_state_seen_between_steps_and_set_attr():
                 else:
                     np.testing.assert_array_equal(x, y, err_msg=name)
         for x, y in zip(native.get_attr("robot"), sync.get_attr("robot"), strict=True):
-            assert x._queue == y._queue and x.crashed == y.crashed
+            np.testing.assert_array_equal(x._queue, y._queue)
+            assert x.crashed == y.crashed
             np.testing.assert_array_equal(x.forces, y.forces)
             np.testing.assert_array_equal(x.broken, y.broken)
         for x, y in zip(native.get_attr("nmpc"), sync.get_attr("nmpc"), strict=True):

@@ -8,11 +8,12 @@ comments name the hook). What stays per env:
   ``_advance_physics``'s: the cable law at every physics step, then ``mj_step`` of the env's own model.
   The law is each env's own (``cable_forces`` with the robot's constants). With ``jit.ENABLED`` the
   envs' physics steps run in the robot's compiled kernel (``_advance_kernel``), chunks of envs on the
-  batch's physics threads, as it holds no GIL (``_advance_compiled``). Without it they run in plain
-  floats env by env (``_advance_scalar``): NumPy's ~45 calls per physics step for a law on arrays of N
-  cost ~1 us each whatever N, more than 8 envs' plain-float laws (~3 us each; measured per env step,
-  150 against 185 us at 8 envs, even at 16-24 envs, NumPy's ahead only from ~32). Both give the bits
-  of ``CableRobot.advance`` (tests/envs/test_cdpr_batched.py).
+  batch's physics threads, as it holds no GIL (``_advance_compiled``). Without it each robot runs its
+  own plain-float loop (``CableRobot._advance_python``) env by env (``_advance_scalar``): NumPy's ~45
+  calls per physics step for a law on arrays of N cost ~1 us each whatever N, more than 8 envs'
+  plain-float laws (~3 us each; measured per env step, 150 against 185 us at 8 envs, even at 16-24
+  envs, NumPy's ahead only from ~32). Both give the bits of ``CableRobot.advance``
+  (tests/envs/test_cdpr_batched.py).
 * The robot's broken cables, ``crash_time``, the episode log, the NMPC's memory and its solve times
   are kept on the env objects, as the env keeps them; a cable's break is the env's own calls. The
   dead-time queue and the crash flags are the batch's arrays (``_scatter`` gives them back). The
@@ -34,7 +35,6 @@ import math
 import time
 
 import daqp
-import mujoco
 import numpy as np
 
 from fo_envs.controllers.cable_statics import GRAVITY
@@ -42,7 +42,7 @@ from fo_envs.controllers.nmpc import _box, _qp_constants
 from fo_envs.core import jit
 from fo_envs.core.batched import BatchedScenario
 from fo_envs.core.controlled_env import MJ_MAXVAL
-from fo_envs.envs.cdpr.model import _advance_kernel, cable_forces
+from fo_envs.envs.cdpr.model import _advance_kernel, dead_time_steps
 
 #: the chunks of envs a thread takes, on average, in ``_advance_compiled``: more balance the threads'
 #: loads, fewer cost less in calls (each call holds the GIL for a few us)
@@ -109,12 +109,6 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.outside_dt = -self.outside_penalty * e0.control_dt  # -outside_penalty * dt
         self.slack_den = np.zeros(n, dtype=np.int64)  # n_substeps * the number of intact cables
         self.per_cable = np.zeros((3, n, 4))  # the reward's sums over the cables (_batch_reward_terms)
-        # each env's qpos, qvel, qfrc_applied and ctrl as memoryviews of MuJoCo's arrays: the law's
-        # loop reads and writes them per entry at every physics step (a Python float is stored as
-        # the same double; measured: 87-88 against 93-94 us per env step for the loop, 8 physics
-        # steps, against a numpy slice store of the lists)
-        self._memory = [(memoryview(e._state_views[0]), memoryview(e._state_views[1]),
-                         memoryview(e._input_views[1]), memoryview(e._ctrl)) for e in envs]
         # the compiled kernel's (jit.ENABLED): each env's addresses, law rows and constants, its outputs
         m = e0.robot.m
         self.k_addr = jit.addresses(envs) if jit.ENABLED else None
@@ -124,7 +118,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.k_peak, self.k_last, self.inputs = np.zeros((n, m)), np.zeros((n, m)), np.zeros((n, 2 * m + 2))
         n_warn = len(e0.mj_data.warning)
         self.warnings_before, self.warned = np.zeros((n, n_warn), dtype=np.int32), np.zeros(n, dtype=bool)
-        self.pending = np.zeros((n, e0.robot.n_dead, m))  # the dead-time queue (_queue_steps)
+        self.pending = np.zeros((n, e0.robot.n_dead, m))  # the dead-time queue (model.dead_time_steps)
         super().__init__(envs)
 
     # ---- state ------------------------------------------------------------------------
@@ -148,7 +142,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         self.measured[i] = env.measured_position
         self.qpos[i], self.qvel[i] = env.mj_data.qpos, env.mj_data.qvel
         self.forces[i], self.peak[i], self.slack[i] = rob.forces, env.peak_forces, env.slack_steps
-        self.pending[i] = np.reshape(rob._queue, self.pending[i].shape)
+        self.pending[i] = rob._queue
         if not self.apd_each:
             at, pinv = env.apd._structure(np.asarray(env.r_des, dtype=float))  # the APD's own cache
             self.at[i], self.pinv[i] = at, pinv
@@ -174,7 +168,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         env.measured_position = self.measured[i].copy()
         env.peak_forces, env.slack_steps = self.peak[i].copy(), self.slack[i].copy()
         env.robot.forces = self.forces[i].copy()
-        env.robot._queue = self.pending[i].tolist()
+        env.robot._queue = self.pending[i].copy()
         k = int(self.step_count[i])
         env.metrics.load(np.arange(k) * self.control_dt, self.rec_v[i, :k], self.rec_u[i, :k])
 
@@ -195,7 +189,7 @@ class CableFailureRecoveryBatch(BatchedScenario):
         at every physics step, then the env's own ``mj_step``), the crash time, the log row; the
         base's divergence checks per env."""
         self._batch_record(act, None)
-        queue = self._queue_steps(act * self.r_d)  # u * r_drum
+        queue, self.pending = dead_time_steps(self.pending, act * self.r_d, self.sub)  # u * r_drum
         if jit.ENABLED:
             self._advance_compiled(queue)
         else:
@@ -230,46 +224,14 @@ class CableFailureRecoveryBatch(BatchedScenario):
             env._log.append(row)
         return problems
 
-    def _queue_steps(self, torque):
-        """``CableRobot.advance``'s dead-time queue for the N envs: the torque each physics step of
-        this control step drives (N, steps, cables), the older torques first; what is left waits in
-        ``pending`` (``_scatter`` gives it back as the robot's ``_queue``)."""
-        full = np.concatenate([self.pending, np.repeat(torque[:, None], self.sub, axis=1)], axis=1)
-        self.pending = full[:, self.sub:]
-        return full[:, :self.sub]
-
     def _advance_scalar(self, queue):
-        """``CableRobot.advance`` of every env in plain floats (without ``jit``): at each physics step
-        the cable law (``cable_forces``, the robot's own constants), ``qfrc_applied``, ``ctrl`` and the
-        env's ``mj_step``; the peak forces and slack counts over the steps are then taken on an array
-        of the forces (``_peak_and_slack``)."""
-        n_sub, m = self.sub, self.broken.shape[1]
-        step = mujoco.mj_step
-        history = []  # the forces of each env at each physics step, flat (one list converts faster)
-        inputs = []  # each env's last ctrl and qfrc_applied
+        """Without ``jit``: each robot's own physics steps in plain Python (``_advance_python``), env
+        by env; the batch's arrays from their results."""
         before = [e._warning_number.tolist() for e in self.envs]
-        for i, (env, steps, (qpos, qvel, qfrc, ctrl)) in enumerate(
-                zip(self.envs, queue.tolist(), self._memory, strict=True)):
-            rob = env.robot
-            md, d = env.mj_model, env.mj_data
-            cables, r_d, damping, kc, may_push = rob._cables, rob._r_d, rob._damping, rob._kc, rob._may_push
-            crashed = False
-            gen = [0.0] * (2 + m)
-            for k in range(n_sub):
-                f = [0.0] * m
-                cable_forces(qpos.tolist(), qvel.tolist(), cables, r_d, damping, kc, may_push, f, gen)
-                qfrc[0], qfrc[1], qfrc[2], qfrc[3], qfrc[4], qfrc[5] = gen
-                # every step: MuJoCo zeroes ctrl when it resets a bad state
-                ctrl[0], ctrl[1], ctrl[2], ctrl[3] = steps[k]
-                step(md, d)
-                if d.ncon > 0:
-                    crashed = True
-                history += f
-            self.crashed[i] |= crashed
-            inputs.append(steps[n_sub - 1] + gen)
+        for i, env in enumerate(self.envs):
+            self.peak[i], self.slack[i], self.crashed[i], self.inputs[i] = env.robot._advance_python(queue[i])
+            self.forces[i] = env.robot.forces
             self.qpos[i], self.qvel[i] = env._state_views
-        self._peak_and_slack(np.array(history).reshape(self.n, n_sub, -1))
-        self.inputs = np.array(inputs)
         self.warnings_before = np.array(before)
         self.warned = (np.array([e._warning_number for e in self.envs]) != self.warnings_before).any(axis=1)
 
@@ -286,15 +248,6 @@ class CableFailureRecoveryBatch(BatchedScenario):
         size = -(-n // (CHUNKS_PER_THREAD * self.physics.threads))
         self.physics.map(lambda lo: _advance_kernel(lo, min(lo + size, n), *args), list(range(0, n, size)))
         self.peak, self.slack, self.forces = self.k_peak.copy(), slack * self.alive_f, self.k_last.copy()
-
-    def _peak_and_slack(self, f):
-        """From the forces ``f`` (N, physics steps, cables): ``CableRobot.advance``'s peak force and
-        slack count per cable and its last forces. Its loop (``if fi > peak: peak = fi elif fi <= 0.0:
-        slack += 1``, from peak 0.0) keeps the largest force above 0 (a NaN never replaces it, and
-        +0.0 stays +0.0) and counts the forces <= 0 (a force above the peak is > 0)."""
-        self.peak = np.where(f > 0.0, f, 0.0).max(axis=1)
-        self.slack = (f <= 0.0).sum(axis=1) * self.alive_f  # np.array(slack) * self._alive
-        self.forces = f[:, -1].copy()
 
     def _batch_classical_command(self):  # _scenario_classical_command
         n = self.n

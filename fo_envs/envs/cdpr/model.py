@@ -171,6 +171,16 @@ def cable_forces(q, v, cables, r_d, damping, kc, may_push, forces, gen) -> None:
     gen[1] = fy
 
 
+def dead_time_steps(pending, torque, n: int):
+    """The dead time T_t as a queue of physics steps: the torque each of the next ``n`` physics steps
+    drives (the waiting ``pending`` ones first, then ``torque``) and what waits after them. Arrays
+    with any leading dimensions: ``pending`` (..., n_dead, m), ``torque`` (..., m) -> ((..., n, m),
+    (..., n_dead, m)); the batch's N envs at once, or one robot."""
+    torque = np.asarray(torque, dtype=float)
+    full = np.concatenate([pending, np.repeat(torque[..., None, :], n, axis=-2)], axis=-2)
+    return full[..., :n, :], full[..., n:, :]
+
+
 _cable_forces = jit.njit(cable_forces)  # the compiled law (the function itself without Numba)
 
 
@@ -260,7 +270,7 @@ class CableRobot:
         self.any_broken = False
         self._alive = np.ones(self.m)
         self._pack()
-        self._queue = [[0.0] * self.m] * self.n_dead
+        self._queue = np.zeros((self.n_dead, self.m))  # the dead time's torques, oldest first
         self._kernel_addr = None  # jit.data_addresses of model and data (made again for a copy's)
         self.forces = np.zeros(self.m)
         self.crashed = False
@@ -354,7 +364,7 @@ class CableRobot:
         tq = np.zeros(self.m) if torque is None else np.asarray(torque, dtype=float)
         d.act[: self.m] = tq
         d.ctrl[:] = tq
-        self._queue = [tq.tolist()] * self.n_dead
+        self._queue = np.tile(tq, (self.n_dead, 1))
         self.repair()
         self.crashed = False
         mujoco.mj_forward(self.model, d)
@@ -369,11 +379,14 @@ class CableRobot:
         slack (force 0 while intact), crashed). Crash: the platform touched the frame. With
         ``jit.ENABLED`` the steps run in ``_advance_kernel`` (the same bits: tests/envs/test_cdpr.py).
         """
-        torque = [float(t) for t in torque]
-        queue = self._queue + [torque] * n
-        self._queue = queue[n:]
-        if jit.ENABLED:
-            return self._advance_compiled(queue[:n])
+        steps, self._queue = dead_time_steps(self._queue, torque, n)
+        peak, slack, crashed, _ = (self._advance_compiled if jit.ENABLED else self._advance_python)(steps)
+        return peak, slack, crashed
+
+    def _advance_python(self, steps):
+        """The physics steps in plain Python, ``steps`` (n, m) the torques they drive: at each the cable
+        law, ``qfrc_applied``, ``ctrl``, ``mj_step`` and the crash test. Returns (peak, slack, crashed,
+        the last step's inputs [ctrl, qfrc_applied] as written)."""
         m, d, model = self.m, self.data, self.model
         qpos, qvel, qfrc, ctrl = d.qpos, d.qvel, d.qfrc_applied, d.ctrl
         peak = [0.0] * m
@@ -382,10 +395,11 @@ class CableRobot:
         step, law = mujoco.mj_step, cable_forces
         cables, r_d, damping, kc, may_push = self._cables, self._r_d, self._damping, self._kc, self._may_push
         f, gen = [0.0] * m, [0.0] * (2 + m)
-        for k in range(n):
+        steps = steps.tolist()
+        for k in range(len(steps)):
             law(qpos.tolist(), qvel.tolist(), cables, r_d, damping, kc, may_push, f, gen)
             qfrc[:] = gen
-            ctrl[:] = queue[k]  # every step: MuJoCo zeroes ctrl when it resets a bad state
+            ctrl[:] = steps[k]  # every step: MuJoCo zeroes ctrl when it resets a bad state
             for i, fi in enumerate(f):
                 if fi > peak[i]:
                     peak[i] = fi
@@ -396,9 +410,10 @@ class CableRobot:
                 crashed = True
         self.forces = np.array(f)
         self.crashed = crashed
-        return np.array(peak), np.array(slack) * self._alive, crashed
+        return np.array(peak), np.array(slack) * self._alive, crashed, np.array(steps[-1] + gen)
 
-    def _advance_compiled(self, queue):
+    def _advance_compiled(self, steps):
+        """``_advance_python`` in ``_advance_kernel``, the same bits."""
         addr = self._kernel_addr
         if addr is None or addr[0, 1] != self.data._address or addr[0, 0] != self.model._address:
             addr = self._kernel_addr = np.array([jit.data_addresses(self.model, self.data)], dtype=np.int64)
@@ -408,13 +423,13 @@ class CableRobot:
                                 np.zeros((1, nq)), np.zeros((1, n_warn), dtype=np.int32),
                                 np.zeros(1, dtype=bool))
         out = self._kernel_out
-        peak, slack, last, _, crashed = out[:5]
+        peak, slack, last, inputs, crashed = out[:5]
         crashed[0] = self.crashed
         _advance_kernel(0, 1, addr, self.law_rows[None], self.law_consts[None], self._may_push_row,
-                        np.array([queue], dtype=float), *out)
+                        steps[None], *out)
         self.forces = last[0].copy()
         self.crashed = bool(crashed[0])
-        return peak[0].copy(), slack[0] * self._alive, self.crashed
+        return peak[0].copy(), slack[0] * self._alive, self.crashed, inputs[0].copy()
 
     def static_state(self, r, forces) -> np.ndarray:
         """Drum angles at which the cables, at rest with the platform at ``r``, carry ``forces``
